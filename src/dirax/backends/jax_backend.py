@@ -1,0 +1,219 @@
+"""The JAX backend: lowers a graph to one jitted function per (graph, grid size).
+
+A lowering table maps each op to a `jax.numpy` call; the graph is walked once at trace time,
+so XLA sees a flat elementwise program and fuses it. Large grids are cut into fixed-size tiles
+mapped with `lax.map`, so memory stays bounded; each tile carries a halo as wide as the
+graph's stencil radius, so neighbour reads stay exact. Parameters are ordinary inputs of the
+jitted function, so `jax.vmap` over a batch of parameter dicts works.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from dirax.analysis import stencil_radius
+from dirax.backends.common import check_supported
+from dirax.backends.grid import Grid, plan_tile_shape
+from dirax.backends import numpy_ref
+from dirax.backends.numpy_ref import Evaluation, output_roles, warn_if_nonfinite
+from dirax.ir.graph import Graph
+from dirax.ir.ops import LEAF, DType, Op
+from dirax.ir.semantics import hash_uniform
+
+DEFAULT_TILE_SAMPLES = 2**20
+
+
+def _fract(x):
+    return x - jnp.floor(x)
+
+
+def _mod(a, b):
+    return a - b * jnp.floor(a / b)
+
+
+LOWERING = {
+    Op.NEG: jnp.negative,
+    Op.ADD: jnp.add,
+    Op.SUB: jnp.subtract,
+    Op.MUL: jnp.multiply,
+    Op.DIV: jnp.divide,
+    Op.POW: jnp.power,
+    Op.SQRT: jnp.sqrt,
+    Op.EXP: jnp.exp,
+    Op.LOG: jnp.log,
+    Op.SIN: jnp.sin,
+    Op.COS: jnp.cos,
+    Op.TAN: jnp.tan,
+    Op.ATAN2: jnp.arctan2,
+    Op.MIN: jnp.minimum,
+    Op.MAX: jnp.maximum,
+    Op.ABS: jnp.abs,
+    Op.LT: jnp.less,
+    Op.LE: jnp.less_equal,
+    Op.GT: jnp.greater,
+    Op.GE: jnp.greater_equal,
+    Op.EQ: jnp.equal,
+    Op.NE: jnp.not_equal,
+    Op.AND: jnp.logical_and,
+    Op.OR: jnp.logical_or,
+    Op.NOT: jnp.logical_not,
+    Op.SELECT: jnp.where,
+    Op.FLOOR: jnp.floor,
+    Op.FRACT: _fract,
+    Op.MOD: _mod,
+    Op.SIGN: jnp.sign,
+}
+# Lowered by `_region_values` itself because they need the grid.
+GRID_OPS = LEAF | frozenset({Op.NEIGHBOR})
+SUPPORTED = frozenset(LOWERING) | GRID_OPS
+
+
+def _axis_index(region_shape, origin, axis):
+    k = len(region_shape)
+    shape = [1] * k
+    shape[k - 1 - axis] = region_shape[axis]
+    return (origin[axis] + jnp.arange(region_shape[axis], dtype=jnp.int32)).reshape(shape)
+
+
+def _shift(value, k: int, axis: int, offset: int):
+    dim = k - 1 - axis
+    if value.ndim == 0 or value.shape[dim] == 1:
+        return value
+    n = value.shape[dim]
+    index = jnp.clip(jnp.arange(n) + offset, 0, n - 1)
+    return jnp.take(value, index, axis=dim)
+
+
+def _region_values(graph: Graph, region_shape, origin, params, inputs, seed):
+    """Every output of `graph` over one region whose first sample has index `origin`."""
+    k = len(region_shape)
+    values = {}
+    for node in graph.nodes:
+        op = node.op
+        if op is Op.CONST:
+            value = jnp.asarray(node.arg, dtype=jnp.bool_ if node.dtype is DType.BOOL else jnp.float32)
+        elif op is Op.AXIS:
+            value = _axis_index(region_shape, origin, node.arg).astype(jnp.float32) + 0.5
+        elif op is Op.PARAM:
+            name, index = node.arg
+            value = params[name][index]
+        elif op is Op.INPUT:
+            value = inputs[node.arg]
+        elif op is Op.RANDOM:
+            indices = [
+                jax.lax.bitcast_convert_type(_axis_index(region_shape, origin, a), jnp.uint32)
+                for a in range(k)
+            ]
+            value = hash_uniform(jnp, indices, node.arg, seed)
+        elif op is Op.NEIGHBOR:
+            value = _shift(values[node.src[0].id], k, *node.arg)
+        else:
+            value = LOWERING[op](*[values[s.id] for s in node.src])
+        values[node.id] = value
+    array_shape = tuple(reversed(region_shape))
+    return [jnp.broadcast_to(values[o.id], array_shape).astype(jnp.float32) for o in graph.outputs]
+
+
+def _pad_input(field, grid: Grid, before, after):
+    """Zero-pad a field laid out over `grid` by `before`/`after` samples per axis."""
+    widths = [(before[a], after[a]) for a in reversed(range(len(grid.shape)))]
+    return jnp.pad(jnp.asarray(field, dtype=jnp.float32), widths)
+
+
+@lru_cache(maxsize=64)
+def lower(graph: Graph, shape: tuple[int, ...], tile_samples: int = DEFAULT_TILE_SAMPLES):
+    """A jitted `fn(params, inputs, seed) -> (fields, sums)` for `graph` over `shape` samples.
+
+    `params` maps each parameter name to an array of its components, `inputs` each INPUT name
+    to a field over the grid (array layout), `seed` is the RANDOM seed. Fields cover the grid;
+    sums add the summed outputs over the grid padded by graph.meta["sum_pad"].
+    """
+    check_supported(graph, SUPPORTED, "jax")
+    grid = Grid(tuple(shape))
+    field_ids, sum_ids, pad = output_roles(graph)
+    region = grid.extended(pad)
+    halo = stencil_radius(graph)
+    tile = plan_tile_shape(region.shape, tile_samples)
+    counts = [math.ceil(n / t) for n, t in zip(region.shape, tile, strict=True)]
+    k = len(shape)
+    ext_tile = tuple(t + 2 * h for t, h in zip(tile, halo, strict=True))
+    covered = [c * t for c, t in zip(counts, tile, strict=True)]
+
+    def crop_tile(out):
+        return out[tuple(slice(h, h + t) for h, t in zip(reversed(halo), reversed(tile), strict=True))]
+
+    def fn(params, inputs, seed):
+        params = {k_: jnp.asarray(v, dtype=jnp.float32).reshape(-1) for k_, v in params.items()}
+        seed = jnp.asarray(seed, dtype=jnp.uint32)
+        # every input padded so that each tile's extended window lies inside it
+        before = [p + h for p, h in zip(pad, halo, strict=True)]
+        after = [c - n + p + h for c, n, p, h in zip(covered, grid.shape, pad, halo, strict=True)]
+        padded = {name: _pad_input(v, grid, before, after) for name, v in inputs.items()}
+        starts = np.stack(
+            np.meshgrid(*[np.arange(c) * t for c, t in zip(counts, tile, strict=True)], indexing="ij"),
+            axis=-1,
+        ).reshape(-1, k)
+
+        def one_tile(start):
+            origin = [start[a] + region.origin[a] - halo[a] for a in range(k)]
+            window = {
+                name: jax.lax.dynamic_slice(
+                    v, [start[a] for a in reversed(range(k))], tuple(reversed(ext_tile))
+                )
+                for name, v in padded.items()
+            }
+            outs = _region_values(graph, ext_tile, origin, params, window, seed)
+            return [crop_tile(o) for o in outs]
+
+        if len(starts) == 1:
+            stacked = [o[None] for o in one_tile(jnp.asarray(starts[0], dtype=jnp.int32))]
+        else:
+            stacked = jax.lax.map(one_tile, jnp.asarray(starts, dtype=jnp.int32))
+        assembled = [_assemble(s, counts, tile) for s in stacked]
+        inner = tuple(slice(p, p + n) for p, n in zip(reversed(pad), reversed(grid.shape), strict=True))
+        fields = [assembled[i][inner] for i in field_ids]
+        in_region = tuple(slice(0, n) for n in reversed(region.shape))
+        sums = [jnp.sum(assembled[i][in_region]) for i in sum_ids]
+        return fields, sums
+
+    return jax.jit(fn)
+
+
+def _assemble(stacked, counts, tile):
+    """(tiles, *tile array shape) -> one array covering every tile, tiles in row-major order."""
+    k = len(counts)
+    # tiles were enumerated with axis 0 slowest; array dims hold axes in reverse order
+    blocks = stacked.reshape(*counts, *reversed(tile))
+    # interleave: for array dim d (axis k-1-d) put its tile count next to its tile size
+    order = []
+    for d in range(k):
+        axis = k - 1 - d
+        order += [axis, k + d]
+    full = jnp.transpose(blocks, order)
+    return full.reshape(*[c * t for c, t in zip(reversed(counts), reversed(tile), strict=True)])
+
+
+def evaluate(
+    graph: Graph,
+    shape: tuple[int, ...],
+    params: dict[str, np.ndarray],
+    inputs: dict[str, np.ndarray] | None = None,
+    seed: int = 0,
+    check: bool = False,
+    tile_samples: int = DEFAULT_TILE_SAMPLES,
+) -> Evaluation:
+    """Run the lowered function and return NumPy arrays (same contract as numpy_ref.evaluate)."""
+    fn = lower(graph, tuple(shape), tile_samples)
+    fields, sums = fn(params, inputs or {}, np.uint32(seed))
+    fields = [np.asarray(f) for f in fields]
+    sums = [np.asarray(s, dtype=np.float64) for s in sums]
+    if check and not all(np.isfinite(a).all() for a in [*fields, *sums]):
+        # locate the node with the reference interpreter; it raises NonFiniteError
+        numpy_ref.evaluate(graph, shape, params, inputs, seed, np.float32, check=True)
+    warn_if_nonfinite(graph, fields, sums)
+    return Evaluation(fields, sums)

@@ -1,0 +1,1 @@
+"""The embedded DSL: traced values, vectors, functions and program declarations."""

@@ -1,0 +1,78 @@
+"""A dirax program as a plain JAX function whose VJP is a chosen gradient method.
+
+`jax_function(program, width, height, method="ad")` returns `f(params) -> image` wrapped in
+`jax.custom_vjp`: the forward pass runs the lowered program, the backward pass runs the lowered
+gradient graph. So `jax.jit`, `jax.grad`, `jax.vmap` and optax compose with it, and any JAX
+loss can sit on top.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from dirax.backends import jax_backend
+from dirax.compile import compile_graph
+from dirax.errors import GradientError, ParamError
+
+# gradient method -> transform name in compile.TRANSFORMS
+JAX_METHODS = {"ad": "ad"}
+
+
+def jax_function(program, width=None, height=None, method="ad", *, shape=None, seed=0):
+    """`f(params_dict) -> jnp image` ((H, W) or (H, W, C)); gradients by `method`."""
+    if method not in JAX_METHODS:
+        raise GradientError(
+            f"jax_function supports methods {', '.join(JAX_METHODS)}; got {method!r}"
+        )
+    dims = program.grid_dims(width, height, shape)
+    forward = jax_backend.lower(compile_graph(program), dims)
+    backward = jax_backend.lower(compile_graph(program, JAX_METHODS[method]), dims)
+    defaults = {p.name: np.asarray(p.default, dtype=np.float32) for p in program.params}
+    specs = {p.name: p for p in program.params}
+    channels = program.output_size
+
+    def full_params(params):
+        unknown = [k for k in params if k not in specs]
+        if unknown:
+            raise ParamError(
+                f"program {program.name!r} has no parameter {unknown}; it has {list(specs)}"
+            )
+        merged = dict(defaults)
+        for k, v in params.items():
+            v = jnp.asarray(v, dtype=jnp.float32)
+            if v.size != specs[k].size:
+                raise ParamError(
+                    f"parameter {k!r} takes {specs[k].size} value(s), got shape {v.shape}"
+                )
+            merged[k] = v.reshape(-1)
+        return merged
+
+    def image(fields):
+        return fields[0] if channels == 0 else jnp.stack(fields, axis=-1)
+
+    @jax.custom_vjp
+    def f(params):
+        fields, _ = forward(full_params(params), {}, seed)
+        return image(fields)
+
+    def f_fwd(params):
+        return f(params), params
+
+    def f_bwd(params, cot):
+        cot_fields = [cot] if channels == 0 else [cot[..., c] for c in range(channels)]
+        inputs = {f"cot:{i}": c for i, c in enumerate(cot_fields)}
+        _, sums = backward(full_params(params), inputs, seed)
+        grads, k = {}, 0
+        for spec in program.params:
+            part = jnp.stack(sums[k : k + spec.size])
+            k += spec.size
+            if spec.name in params:
+                grads[spec.name] = part.reshape(jnp.shape(params[spec.name])).astype(
+                    jnp.result_type(params[spec.name], jnp.float32)
+                )
+        return (grads,)
+
+    f.defvjp(f_fwd, f_bwd)
+    return f
