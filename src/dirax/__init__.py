@@ -4,6 +4,8 @@ Write a shader or synth once with `@dx.program`; render it on NumPy or JAX, and 
 it (`vjp`, `jax_function`). The public names are listed here and nowhere else.
 """
 
+from dirax.backends.numpy_ref import NonFiniteWarning
+from dirax.compile import compile_graph
 from dirax.dsl.functions import (
     abs,
     atan2,
@@ -46,8 +48,6 @@ from dirax.errors import (
     TraceError,
     UnsupportedOpError,
 )
-from dirax.backends.numpy_ref import NonFiniteWarning
-from dirax.compile import compile_graph
 from dirax.program import Program, program
 
 
@@ -61,10 +61,49 @@ def jax_function(program, width=None, height=None, method="ad", *, shape=None, s
 __version__ = "0.1.0"
 
 __all__ = [
-    "DiraxError", "Expr", "GradientError", "IRVerificationError", "NonFiniteError",
-    "NonFiniteWarning", "ParamError", "ParamRangeWarning", "Program", "ProgramLoadError",
-    "TraceError", "UnsupportedOpError", "Vec", "abs", "atan2", "clamp", "compile_graph", "cos",
-    "cross", "dot", "exp", "floor", "fract", "jax_function", "length", "log", "max", "min", "mix",
-    "mod", "normalize", "param", "pow", "program", "random", "select", "sign", "sin",
-    "smoothstep", "sqrt", "step", "tan", "vec2", "vec3", "vec4",
+    "DiraxError",
+    "Expr",
+    "GradientError",
+    "IRVerificationError",
+    "NonFiniteError",
+    "NonFiniteWarning",
+    "ParamError",
+    "ParamRangeWarning",
+    "Program",
+    "ProgramLoadError",
+    "TraceError",
+    "UnsupportedOpError",
+    "Vec",
+    "abs",
+    "atan2",
+    "clamp",
+    "compile_graph",
+    "cos",
+    "cross",
+    "dot",
+    "exp",
+    "floor",
+    "fract",
+    "jax_function",
+    "length",
+    "log",
+    "max",
+    "min",
+    "mix",
+    "mod",
+    "normalize",
+    "param",
+    "pow",
+    "program",
+    "random",
+    "select",
+    "sign",
+    "sin",
+    "smoothstep",
+    "sqrt",
+    "step",
+    "tan",
+    "vec2",
+    "vec3",
+    "vec4",
 ]

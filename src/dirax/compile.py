@@ -14,9 +14,10 @@ from dirax.ir.graph import Graph
 from dirax.ir.printer import dump as dump_text
 from dirax.ir.verify import verify
 from dirax.transforms.ad import ad_transform
+from dirax.transforms.adelta import adelta_transform
 
-# transform name -> IR -> IR function; later transforms (adelta, smooth, trace) add entries
-TRANSFORMS = {"ad": ad_transform}
+# transform name -> IR -> IR function; later transforms (smooth, trace) add entries
+TRANSFORMS = {"ad": ad_transform, "adelta": adelta_transform}
 
 
 def _maybe_dump(dump: bool | set[str], name: str, graph: Graph) -> None:

@@ -8,11 +8,11 @@ from __future__ import annotations
 
 
 class DiraxError(Exception):
-    """Base class of every error dirax raises on purpose. The CLI prints these without a traceback."""
+    """Base of every error dirax raises on purpose; the CLI prints it without a traceback."""
 
 
 class TraceError(DiraxError):
-    """The Python function could not be traced into a dirax program (e.g. `if` on a traced value)."""
+    """The Python function could not be traced into a program (e.g. `if` on a traced value)."""
 
 
 class ParamError(DiraxError):
@@ -37,3 +37,25 @@ class ProgramLoadError(DiraxError):
 
 class GradientError(DiraxError):
     """A gradient was asked for in a way that cannot work (unknown method, bad step, ...)."""
+
+
+def warn_user(message: str, category: type[Warning]) -> None:
+    """Warn, attributing the warning to the first stack frame outside the dirax package."""
+    import os
+    import sys
+    import warnings
+
+    package = os.path.dirname(os.path.abspath(__file__)) + os.sep
+    frame, level = sys._getframe(1), 1
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(package):
+        frame, level = frame.f_back, level + 1
+    warnings.warn(message, category, stacklevel=level)
+
+
+def check_seed(seed) -> int:
+    """Seeds are integers in [0, 2**32): raise a DiraxError naming the bad value otherwise."""
+    import numbers
+
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or not 0 <= seed < 2**32:
+        raise DiraxError(f"a seed is an integer from 0 to 2**32 - 1, got {seed!r}")
+    return int(seed)

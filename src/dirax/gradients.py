@@ -13,7 +13,8 @@ import numpy as np
 from dirax.backends import get_backend
 from dirax.compile import compile_graph
 from dirax.dsl.params import resolve
-from dirax.errors import GradientError
+from dirax.errors import GradientError, check_seed
+from dirax.ir.graph import Graph
 
 
 def cotangent_fields(program, cotangent) -> tuple[tuple[int, ...], dict[str, np.ndarray]]:
@@ -34,13 +35,24 @@ def unflatten(program, sums) -> dict[str, np.ndarray]:
     return out
 
 
-def ad_vjp(program, params, cotangent, backend="jax", seed=0):
-    """Classic reverse-mode AD: zero through every jump."""
-    graph = compile_graph(program, "ad")
+def _transform_vjp(transform: str, program, params, cotangent, backend, seed):
+    graph = compile_graph(program, transform)
     shape, inputs = cotangent_fields(program, cotangent)
     values = resolve(program.params, params, program.name)
     result = get_backend(backend).evaluate(graph, shape, values, inputs, seed=seed)
     return unflatten(program, result.sums)
+
+
+def ad_vjp(program, params, cotangent, backend="jax", seed=0):
+    """Classic reverse-mode AD: zero through every jump."""
+    return _transform_vjp("ad", program, params, cotangent, backend, seed)
+
+
+def adelta_vjp(program, params, cotangent, backend="jax", seed=0):
+    """Aδ: the gradient of the program prefiltered along its sampling axes (ch. 2)."""
+    if not program.axes:
+        raise GradientError("adelta needs sampling axes")
+    return _transform_vjp("adelta", program, params, cotangent, backend, seed)
 
 
 def fd_vjp(program, params, cotangent, backend="jax", seed=0, step=1e-3):
@@ -71,12 +83,73 @@ def fd_vjp(program, params, cotangent, backend="jax", seed=0, step=1e-3):
     return out
 
 
-METHODS = {"ad": ad_vjp, "fd": fd_vjp}
+METHODS = {"ad": ad_vjp, "adelta": adelta_vjp, "fd": fd_vjp}
+TRANSFORM_METHODS = ("ad", "adelta")
 
 
 def vjp(program, params, cotangent, method="ad", backend="jax", seed=0, **options):
+    seed = check_seed(seed)
     if method not in METHODS:
         raise GradientError(
             f"unknown gradient method {method!r}; choose one of: {', '.join(METHODS)}"
         )
     return METHODS[method](program, params, cotangent, backend=backend, seed=seed, **options)
+
+
+def gradient_map(program, params, name, shape, method="adelta", backend="jax", seed=0, step=1e-3):
+    """Per-pixel d output / d `name`: (*grid, C) arrays, plus a trailing axis for vectors.
+
+    For ad/adelta it is the per-sample adjoint density of a one-hot cotangent per channel, so
+    summing the map over pixels gives the vjp with an all-ones cotangent.
+    """
+    spec = next((p for p in program.params if p.name == name), None)
+    if spec is None:
+        known = ", ".join(p.name for p in program.params)
+        raise GradientError(f"program {program.name!r} has no parameter {name!r}; it has: {known}")
+    values = resolve(program.params, params, program.name)
+    seed = check_seed(seed)
+    channels = max(program.output_size, 1)
+    grid_array = tuple(reversed(shape))
+    if method == "fd":
+        return _fd_map(program, values, spec, shape, backend, seed, step)
+    if method not in TRANSFORM_METHODS:
+        raise GradientError(f"gradient_map supports {', '.join(TRANSFORM_METHODS)} and fd")
+    graph = compile_graph(program, method)
+    wanted = [i for i, n in enumerate(graph.output_names) if n.startswith(f"grad:{name}:")]
+    fields_graph = Graph(
+        f"{graph.name}.map",
+        tuple(graph.outputs[i] for i in wanted),
+        graph.axes,
+        graph.params,
+        tuple(graph.output_names[i] for i in wanted),
+        inputs=graph.inputs,
+    )
+    module = get_backend(backend)
+    out = np.zeros((*grid_array, channels, spec.size))
+    for c in range(channels):
+        inputs = {k: np.zeros(grid_array, np.float32) for k in graph.inputs}
+        inputs[f"cot:{c}"] = np.ones(grid_array, np.float32)
+        fields = module.evaluate(fields_graph, shape, values, inputs, seed=seed).fields
+        out[..., c, :] = np.stack(fields, axis=-1)
+    return _squeeze_map(program, spec, out)
+
+
+def _fd_map(program, values, spec, shape, backend, seed, step):
+    graph = compile_graph(program)
+    module = get_backend(backend)
+    maps = []
+    for i in range(spec.size):
+        renders = []
+        for sign in (1.0, -1.0):
+            moved = {k: v.copy() for k, v in values.items()}
+            moved[spec.name][i] += sign * step
+            fields = module.evaluate(graph, shape, moved, seed=seed).fields
+            renders.append(np.stack(fields, axis=-1).astype(np.float64))
+        maps.append((renders[0] - renders[1]) / (2 * step))
+    return _squeeze_map(program, spec, np.stack(maps, axis=-1))
+
+
+def _squeeze_map(program, spec, out):
+    if program.output_size == 0:
+        out = out[..., 0, :]
+    return out if spec.is_vector else out[..., 0]

@@ -14,10 +14,10 @@ import numpy as np
 
 from dirax.backends import jax_backend
 from dirax.compile import compile_graph
-from dirax.errors import GradientError, ParamError
+from dirax.errors import GradientError, ParamError, check_seed
 
 # gradient method -> transform name in compile.TRANSFORMS
-JAX_METHODS = {"ad": "ad"}
+JAX_METHODS = {"ad": "ad", "adelta": "adelta"}
 
 
 def jax_function(program, width=None, height=None, method="ad", *, shape=None, seed=0):
@@ -27,6 +27,7 @@ def jax_function(program, width=None, height=None, method="ad", *, shape=None, s
             f"jax_function supports methods {', '.join(JAX_METHODS)}; got {method!r}"
         )
     dims = program.grid_dims(width, height, shape)
+    seed = check_seed(seed)
     forward = jax_backend.lower(compile_graph(program), dims)
     backward = jax_backend.lower(compile_graph(program, JAX_METHODS[method]), dims)
     defaults = {p.name: np.asarray(p.default, dtype=np.float32) for p in program.params}

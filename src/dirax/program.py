@@ -14,7 +14,7 @@ from dirax.backends import get_backend
 from dirax.compile import compile_graph
 from dirax.dsl.params import Param, resolve
 from dirax.dsl.program import ProgramDef
-from dirax.errors import DiraxError, ParamError
+from dirax.errors import DiraxError, ParamError, check_seed
 
 
 def _grid_shape(program: ProgramDef, width, height, shape) -> tuple[int, ...]:
@@ -56,9 +56,10 @@ class Program(ProgramDef):
     """A traced-on-demand dirax program. Create one with the `@dx.program(...)` decorator."""
 
     def evaluate(self, shape, params=None, backend="jax", seed=0, check=False, dtype=None):
-        """The output over a grid of `shape` samples (axis order); arrays laid out last-axis first."""
+        """The output over a grid of `shape` samples (axis order), laid out last axis first."""
         graph = compile_graph(self)
         values = resolve(self.params, params, self.name)
+        seed = check_seed(seed)
         module = get_backend(backend)
         options = {"dtype": np.dtype(dtype)} if dtype is not None and backend == "numpy" else {}
         if dtype is not None and backend != "numpy" and np.dtype(dtype) != np.float32:
@@ -67,8 +68,16 @@ class Program(ProgramDef):
         return stack_channels(result.fields, self.output_size)
 
     def render(
-        self, width=None, height=None, params=None, *, shape=None, backend="jax", seed=0,
-        check=False, dtype=None,
+        self,
+        width=None,
+        height=None,
+        params=None,
+        *,
+        shape=None,
+        backend="jax",
+        seed=0,
+        check=False,
+        dtype=None,
     ) -> np.ndarray:
         """The image: (H, W) for a scalar program, (H, W, C) for a vector one.
 
@@ -87,12 +96,14 @@ class Program(ProgramDef):
         array = np.asarray(array)
         k = len(self.axes)
         expected_ndim = k + (1 if self.output_size else 0)
-        if array.ndim != expected_ndim or (self.output_size and array.shape[-1] != self.output_size):
+        if array.ndim != expected_ndim or (
+            self.output_size and array.shape[-1] != self.output_size
+        ):
             want = "(H, W)" if k == 2 else f"{k} grid dims"
             want += f" + ({self.output_size},)" if self.output_size else ""
             raise ParamError(
                 f"program {self.name!r} outputs "
-                f"{'a vec%d' % self.output_size if self.output_size else 'a scalar'} per sample, "
+                f"{f'a vec{self.output_size}' if self.output_size else 'a scalar'} per sample, "
                 f"so the cotangent must have shape {want}; got {array.shape}"
             )
         return tuple(reversed(array.shape[:k]))
@@ -103,7 +114,27 @@ class Program(ProgramDef):
         The grid size comes from the cotangent's shape. `method` picks the gradient
         ("ad", "fd"; see `dirax.gradients.METHODS`).
         """
-        return gradients.vjp(self, params, cotangent, method=method, backend=backend, seed=seed, **options)
+        return gradients.vjp(
+            self, params, cotangent, method=method, backend=backend, seed=seed, **options
+        )
+
+    def gradient_map(
+        self,
+        params,
+        name,
+        width=None,
+        height=None,
+        method="adelta",
+        *,
+        shape=None,
+        backend="jax",
+        seed=0,
+        step=1e-3,
+    ) -> np.ndarray:
+        """Per-pixel d pixel / d `name`: (H, W, C), (H, W) for scalar programs, and a trailing
+        axis of the parameter's size for vector parameters. Methods: adelta, ad, fd."""
+        dims = _grid_shape(self, width, height, shape)
+        return gradients.gradient_map(self, params, name, dims, method, backend, seed, step)
 
     def info(self) -> dict:
         """Sizes, parameters and which of them are Dirac (move a discontinuity)."""

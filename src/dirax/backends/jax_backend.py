@@ -17,9 +17,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from dirax.analysis import stencil_radius
+from dirax.backends import numpy_ref
 from dirax.backends.common import check_supported
 from dirax.backends.grid import Grid, plan_tile_shape
-from dirax.backends import numpy_ref
 from dirax.backends.numpy_ref import Evaluation, output_roles, warn_if_nonfinite
 from dirax.ir.graph import Graph
 from dirax.ir.ops import LEAF, DType, Op
@@ -96,7 +96,9 @@ def _region_values(graph: Graph, region_shape, origin, params, inputs, seed):
     for node in graph.nodes:
         op = node.op
         if op is Op.CONST:
-            value = jnp.asarray(node.arg, dtype=jnp.bool_ if node.dtype is DType.BOOL else jnp.float32)
+            value = jnp.asarray(
+                node.arg, dtype=jnp.bool_ if node.dtype is DType.BOOL else jnp.float32
+            )
         elif op is Op.AXIS:
             value = _axis_index(region_shape, origin, node.arg).astype(jnp.float32) + 0.5
         elif op is Op.PARAM:
@@ -145,7 +147,9 @@ def lower(graph: Graph, shape: tuple[int, ...], tile_samples: int = DEFAULT_TILE
     covered = [c * t for c, t in zip(counts, tile, strict=True)]
 
     def crop_tile(out):
-        return out[tuple(slice(h, h + t) for h, t in zip(reversed(halo), reversed(tile), strict=True))]
+        return out[
+            tuple(slice(h, h + t) for h, t in zip(reversed(halo), reversed(tile), strict=True))
+        ]
 
     def fn(params, inputs, seed):
         params = {k_: jnp.asarray(v, dtype=jnp.float32).reshape(-1) for k_, v in params.items()}
@@ -155,7 +159,9 @@ def lower(graph: Graph, shape: tuple[int, ...], tile_samples: int = DEFAULT_TILE
         after = [c - n + p + h for c, n, p, h in zip(covered, grid.shape, pad, halo, strict=True)]
         padded = {name: _pad_input(v, grid, before, after) for name, v in inputs.items()}
         starts = np.stack(
-            np.meshgrid(*[np.arange(c) * t for c, t in zip(counts, tile, strict=True)], indexing="ij"),
+            np.meshgrid(
+                *[np.arange(c) * t for c, t in zip(counts, tile, strict=True)], indexing="ij"
+            ),
             axis=-1,
         ).reshape(-1, k)
 
@@ -175,7 +181,9 @@ def lower(graph: Graph, shape: tuple[int, ...], tile_samples: int = DEFAULT_TILE
         else:
             stacked = jax.lax.map(one_tile, jnp.asarray(starts, dtype=jnp.int32))
         assembled = [_assemble(s, counts, tile) for s in stacked]
-        inner = tuple(slice(p, p + n) for p, n in zip(reversed(pad), reversed(grid.shape), strict=True))
+        inner = tuple(
+            slice(p, p + n) for p, n in zip(reversed(pad), reversed(grid.shape), strict=True)
+        )
         fields = [assembled[i][inner] for i in field_ids]
         in_region = tuple(slice(0, n) for n in reversed(region.shape))
         sums = [jnp.sum(assembled[i][in_region]) for i in sum_ids]

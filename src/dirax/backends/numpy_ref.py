@@ -8,13 +8,11 @@ value after its last use so memory stays bounded.
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 
 from dirax.analysis import stencil_radius
 from dirax.backends.grid import Grid, crop, plan_tile_shape, tiles, window
-from dirax.errors import NonFiniteError
+from dirax.errors import NonFiniteError, warn_user
 from dirax.ir.graph import Graph
 from dirax.ir.node import Node
 from dirax.ir.ops import DType, Op
@@ -56,7 +54,8 @@ def _leaf(node: Node, region: Grid, params, inputs, seed: int, dtype) -> np.ndar
         return np.asarray(inputs[node.arg], dtype=dtype)
     if op is Op.RANDOM:
         indices = [
-            _axis_index(region, a).astype(np.int64).astype(np.uint32) for a in range(len(region.shape))
+            _axis_index(region, a).astype(np.int64).astype(np.uint32)
+            for a in range(len(region.shape))
         ]
         return hash_uniform(np, indices, node.arg, seed).astype(dtype)
     raise AssertionError(op)
@@ -117,7 +116,7 @@ def nonfinite_message(graph: Graph, node: Node, count: int) -> str:
     where = f" (created at {node.loc})" if node.loc else ""
     return (
         f"program {graph.name!r} produced NaN/Inf at {count} samples; the first node to do so is "
-        f"{node.op.name.lower()} {node!r}{where}. Guard the operation (e.g. dx.max(v, 1e-8) "
+        f"{node.op.name.lower()} %{node.id}{where}. Guard the operation (e.g. dx.max(v, 1e-8) "
         "before dx.log or dx.sqrt, or dx.select around a division)."
     )
 
@@ -189,11 +188,10 @@ def evaluate(
 def warn_if_nonfinite(graph: Graph, fields, sums) -> None:
     bad = sum(int(np.size(f) - np.isfinite(f).sum()) for f in [*fields, *sums])
     if bad:
-        warnings.warn(
+        warn_user(
             f"program {graph.name!r} produced NaN/Inf at {bad} samples; "
             "run with check=True (CLI: --check) to find the node that produced them",
             NonFiniteWarning,
-            stacklevel=3,
         )
 
 

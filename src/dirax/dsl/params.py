@@ -10,12 +10,11 @@ from __future__ import annotations
 
 import difflib
 import math
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
-from dirax.errors import ParamError
+from dirax.errors import ParamError, warn_user
 from dirax.ir.graph import ParamSpec
 
 
@@ -69,7 +68,9 @@ def param(default, lo=None, hi=None) -> Param:
         if not vec:
             bs = bs * len(values)
         if len(bs) != len(values):
-            raise ParamError(f"{name}={b!r} has {len(bs)} components, the default has {len(values)}")
+            raise ParamError(
+                f"{name}={b!r} has {len(bs)} components, the default has {len(values)}"
+            )
         return bs
 
     lo_t, hi_t = bound(lo, "lo"), bound(hi, "hi")
@@ -78,7 +79,9 @@ def param(default, lo=None, hi=None) -> Param:
     return Param(values, lo_t, hi_t, is_vector)
 
 
-def resolve(specs: tuple[ParamSpec, ...], values: dict | None, program: str) -> dict[str, np.ndarray]:
+def resolve(
+    specs: tuple[ParamSpec, ...], values: dict | None, program: str
+) -> dict[str, np.ndarray]:
     """Every parameter's value as a float64 array of shape (size,), defaults filled in."""
     values = dict(values or {})
     by_name = {s.name: s for s in specs}
@@ -112,11 +115,11 @@ def resolve(specs: tuple[ParamSpec, ...], values: dict | None, program: str) -> 
             raise ParamError(f"parameter {spec.name!r} is not finite: {raw!r}")
         outside = (array < np.asarray(spec.lo)) | (array > np.asarray(spec.hi))
         if outside.any():
-            warnings.warn(
-                f"parameter {spec.name!r} = {raw!r} lies outside its declared range "
+            shown = floats[0] if not spec.is_vector else list(floats)
+            warn_user(
+                f"parameter {spec.name!r} = {shown} lies outside its declared range "
                 f"[{_fmt(spec.lo)}, {_fmt(spec.hi)}] in program {program!r}",
                 ParamRangeWarning,
-                stacklevel=3,
             )
         out[spec.name] = array
     return out

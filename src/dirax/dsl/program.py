@@ -70,9 +70,7 @@ class ProgramDef:
         """The traced, verified IR of this program (traced once, then cached)."""
         builder = GraphBuilder()
         trace = Trace(builder, self.axes, {p.name: p for p in self.params})
-        axis_values = [
-            Expr(builder.leaf(Op.AXIS, i), trace) for i in range(len(self.axes))
-        ]
+        axis_values = [Expr(builder.leaf(Op.AXIS, i), trace) for i in range(len(self.axes))]
         values = {}
         for spec in self.params:
             comps = [Expr(builder.leaf(Op.PARAM, (spec.name, i)), trace) for i in range(spec.size)]
@@ -104,8 +102,12 @@ class ProgramDef:
         return verify(graph)
 
     def _user_failure(self, error: Exception) -> TraceError:
-        frames = [f for f in traceback.extract_tb(error.__traceback__) if _is_user_frame(f.filename)]
-        where = f" at {frames[-1].filename}:{frames[-1].lineno} ({frames[-1].line})" if frames else ""
+        frames = [
+            f for f in traceback.extract_tb(error.__traceback__) if _is_user_frame(f.filename)
+        ]
+        where = (
+            f" at {frames[-1].filename}:{frames[-1].lineno} ({frames[-1].line})" if frames else ""
+        )
         return TraceError(
             f"program {self.name!r} failed while being traced{where}: "
             f"{type(error).__name__}: {error}"

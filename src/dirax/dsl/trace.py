@@ -52,7 +52,9 @@ def active_trace(what: str) -> Trace:
 def user_location() -> SourceLoc | None:
     """The innermost stack frame outside dirax's DSL package: the user's (or a shader's) line."""
     frame = sys._getframe(1)
-    while frame is not None and os.path.dirname(os.path.abspath(frame.f_code.co_filename)) == _DSL_DIR:
+    while (
+        frame is not None and os.path.dirname(os.path.abspath(frame.f_code.co_filename)) == _DSL_DIR
+    ):
         frame = frame.f_back
     if frame is None:
         return None

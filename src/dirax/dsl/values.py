@@ -312,7 +312,9 @@ def zip_vec(fn, *args) -> Vec:
     """Apply a scalar function componentwise; scalars broadcast, vector sizes must agree."""
     sizes = {len(a) for a in args if isinstance(a, Vec)}
     if len(sizes) > 1:
-        raise trace_error(f"vector sizes differ: {sorted(sizes)}; componentwise ops need equal sizes")
+        raise trace_error(
+            f"vector sizes differ: {sorted(sizes)}; componentwise ops need equal sizes"
+        )
     n = sizes.pop()
     columns = [a.items if isinstance(a, Vec) else (a,) * n for a in args]
     return Vec(*[fn(*parts) for parts in zip(*columns, strict=True)])

@@ -47,7 +47,9 @@ class Graph:
 
     def __post_init__(self):
         if not self.output_names:
-            object.__setattr__(self, "output_names", tuple(f"out{i}" for i in range(len(self.outputs))))
+            object.__setattr__(
+                self, "output_names", tuple(f"out{i}" for i in range(len(self.outputs)))
+            )
 
     @cached_property
     def nodes(self) -> tuple[Node, ...]:

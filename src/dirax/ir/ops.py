@@ -87,8 +87,8 @@ LOGIC = frozenset({Op.AND, Op.OR, Op.NOT})
 # Continuous everywhere but with kinks: C0-only. AD treats them as differentiable almost everywhere,
 # and their internal branch does not make a parameter "Dirac".
 C0_ONLY = frozenset({Op.MIN, Op.MAX, Op.ABS})
-# Ops that introduce a jump in their output as a function of their float inputs. A node is statically
-# continuous iff none of these lies among its transitive inputs.
+# Ops that introduce a jump in their output as a function of their float inputs. A node is
+# statically continuous iff none of these lies among its transitive inputs.
 DISCONTINUOUS = COMPARISON | LOGIC | frozenset({Op.SELECT, Op.FLOOR, Op.FRACT, Op.MOD, Op.SIGN})
 # Discontinuous ops whose float arguments decide where the jump is (their arguments' parameters
 # are Dirac parameters). SELECT and logic get their jumps from the comparisons below them.

@@ -42,12 +42,13 @@ def format_node(node: Node, graph: Graph) -> str:
 
 def dump(graph: Graph) -> str:
     """The whole graph as text; constants are printed inline, not as lines."""
-    params = ", ".join(
-        f"{p.name}[{p.size}]" if p.is_vector else p.name for p in graph.params
-    )
+    params = ", ".join(f"{p.name}[{p.size}]" if p.is_vector else p.name for p in graph.params)
     head = f"graph {graph.name}(axes: {', '.join(graph.axes)}; params: {params})"
     if graph.inputs:
         head += f" inputs: {', '.join(graph.inputs)}"
     body = [format_node(n, graph) for n in graph.nodes if n.op is not Op.CONST]
-    outs = [f"  out {name} = {_operand(o)}" for name, o in zip(graph.output_names, graph.outputs)]
+    outs = [
+        f"  out {name} = {_operand(o)}"
+        for name, o in zip(graph.output_names, graph.outputs, strict=True)
+    ]
     return "\n".join([head, *body, *outs])

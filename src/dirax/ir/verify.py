@@ -52,7 +52,9 @@ def verify(graph: Graph) -> Graph:
             problems.append(f"{node!r}: node id used twice")
         position[node.id] = i
         if len(node.src) != ARITY[node.op]:
-            problems.append(f"{node!r}: {len(node.src)} sources, {node.op.name} needs {ARITY[node.op]}")
+            problems.append(
+                f"{node!r}: {len(node.src)} sources, {node.op.name} needs {ARITY[node.op]}"
+            )
             continue
         if node.src:
             dtypes = tuple(s.dtype for s in node.src)

@@ -1,23 +1,26 @@
-"""The reverse sweep shared by every gradient transform (classic AD now, Aδ later).
+"""The reverse sweep shared by every gradient transform (classic AD, Aδ).
 
-Given a graph and a rule table keyed by `Op`, builds a new graph whose outputs are the
-per-sample adjoint densities of every parameter component, seeded by one cotangent INPUT per
-output. The backends sum those densities over the grid (graph.meta["sum_outputs"]), so one
-evaluation gives the whole vector-Jacobian product: cost O(1) in the number of parameters.
+`sweep` walks a graph once in reverse topological order (iterative; shared nodes once),
+skips nodes no parameter reaches, keeps zeros symbolic (`None`) and asks a rule table keyed
+by `Op` for each node's contribution to its sources. A rule may also route adjoint to nodes
+further down (`SweepContext.contribute`): Aδ's Boolean rule sends a select's jump to the one
+clause that flipped.
 
-Walks the graph once in reverse topological order (iterative, shared nodes once), skips nodes
-no parameter reaches, and keeps zeros symbolic (`None`) so they cost nothing.
+`gradient_graph` wraps one sweep into a graph whose outputs are the per-sample adjoint
+densities of every parameter component, seeded by one cotangent INPUT per output. Backends sum
+those densities over the grid (graph.meta["sum_outputs"]), so one evaluation gives the whole
+vector-Jacobian product: cost O(1) in the number of parameters.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from dirax.analysis import Dependence, analyze, stencil_radius
 from dirax.ir.graph import Graph
 from dirax.ir.node import GraphBuilder, Node
-from dirax.ir.ops import DType, Op
+from dirax.ir.ops import Op
 
 
 def copy_into(builder: GraphBuilder, graph: Graph) -> dict[int, Node]:
@@ -42,13 +45,21 @@ class SweepContext:
     graph: Graph
     new: dict[int, Node]
     dep: Dependence
+    extra: dict[int, Node] = field(default_factory=dict)  # adjoint routed past the sources
 
     def of(self, node: Node) -> Node:
         return self.new[node.id]
 
+    def contribute(self, node: Node, adj: Node) -> None:
+        """Add `adj` to the adjoint of `node`, which must come before the current node."""
+        self.extra[node.id] = self.add(self.extra[node.id], adj) if node.id in self.extra else adj
+
     # small builders so rules read like their math
     def add(self, x: Node, y: Node) -> Node:
         return self.b.node(Op.ADD, x, y)
+
+    def sub(self, x: Node, y: Node) -> Node:
+        return self.b.node(Op.SUB, x, y)
 
     def mul(self, x: Node, y: Node) -> Node:
         return self.b.node(Op.MUL, x, y)
@@ -70,47 +81,72 @@ class SweepContext:
 Rule = Callable[[SweepContext, Node, Node], tuple[Node | None, ...]]
 
 
+def sweep(
+    ctx: SweepContext, rules: dict[Op, Rule], seeds: dict[int, Node]
+) -> dict[tuple[str, int], Node]:
+    """Adjoint of every PARAM leaf reached from `seeds` (forward node id -> seed adjoint)."""
+    graph, dep = ctx.graph, ctx.dep
+    adjoint: dict[int, Node] = dict(seeds)
+    found: dict[tuple[str, int], Node] = {}
+    for node in reversed(graph.nodes):
+        adj = adjoint.get(node.id)
+        routed = ctx.extra.pop(node.id, None)
+        if routed is not None:
+            adj = ctx.add(adj, routed) if adj is not None else routed
+        if adj is None:
+            continue
+        if node.op is Op.PARAM:
+            found[node.arg] = adj
+            continue
+        if not node.src:
+            continue
+        contributions = rules[node.op](ctx, node, adj)
+        for s, c in zip(node.src, contributions, strict=True):
+            if c is None or not dep.params[s.id]:
+                continue
+            adjoint[s.id] = ctx.add(adjoint[s.id], c) if s.id in adjoint else c
+    return found
+
+
+def cotangent_seeds(b: GraphBuilder, graph: Graph, dep: Dependence):
+    """One INPUT "cot:<i>" per output; seeds for the outputs that depend on a parameter."""
+    names = tuple(f"cot:{i}" for i in range(len(graph.outputs)))
+    seeds: dict[int, Node] = {}
+    for out, name in zip(graph.outputs, names, strict=True):
+        if dep.params[out.id]:
+            leaf = b.leaf(Op.INPUT, name)
+            seeds[out.id] = b.node(Op.ADD, seeds[out.id], leaf) if out.id in seeds else leaf
+    return names, seeds
+
+
+def param_components(graph: Graph) -> list[tuple[str, int]]:
+    return [(spec.name, i) for spec in graph.params for i in range(spec.size)]
+
+
+def summed_graph(
+    graph: Graph, name: str, b: GraphBuilder, grads: dict[tuple[str, int], Node], inputs, pad
+) -> Graph:
+    """A graph whose outputs "grad:<name>:<i>" are adjoint densities the backend sums."""
+    comps = param_components(graph)
+    outputs = tuple(grads.get(c) or b.const(0.0) for c in comps)
+    return Graph(
+        name,
+        outputs,
+        graph.axes,
+        graph.params,
+        tuple(f"grad:{n}:{i}" for n, i in comps),
+        inputs=inputs,
+        meta={"sum_outputs": tuple(range(len(outputs))), "sum_pad": pad, "forward": graph},
+    )
+
+
 def gradient_graph(
     graph: Graph, rules: dict[Op, Rule], name: str, context: type[SweepContext] = SweepContext
 ) -> Graph:
     """The graph of per-sample parameter adjoint densities, for cotangents "cot:<i>"."""
     b = GraphBuilder()
     dep = analyze(graph)
-    new = copy_into(b, graph)
-    ctx = context(b, graph, new, dep)
-    cot_names = tuple(f"cot:{i}" for i in range(len(graph.outputs)))
-    adjoint: dict[int, Node] = {}
-    for out, cname in zip(graph.outputs, cot_names, strict=True):
-        if dep.params[out.id]:
-            seed = b.leaf(Op.INPUT, cname)
-            adjoint[out.id] = ctx.add(adjoint[out.id], seed) if out.id in adjoint else seed
-    for node in reversed(graph.nodes):
-        adj = adjoint.get(node.id)
-        if adj is None or not node.src:
-            continue
-        contributions = rules[node.op](ctx, node, adj)
-        for s, c in zip(node.src, contributions, strict=True):
-            if c is None or s.dtype is not DType.FLOAT or not dep.params[s.id]:
-                continue
-            adjoint[s.id] = ctx.add(adjoint[s.id], c) if s.id in adjoint else c
-    outputs, names = [], []
-    param_nodes = {n.arg: n for n in graph.nodes if n.op is Op.PARAM}
-    for spec in graph.params:
-        for i in range(spec.size):
-            leaf = param_nodes.get((spec.name, i))
-            grad = adjoint.get(leaf.id) if leaf is not None else None
-            outputs.append(grad if grad is not None else b.const(0.0))
-            names.append(f"grad:{spec.name}:{i}")
-    return Graph(
-        name,
-        tuple(outputs),
-        graph.axes,
-        graph.params,
-        tuple(names),
-        inputs=cot_names,
-        meta={
-            "sum_outputs": tuple(range(len(outputs))),
-            "sum_pad": stencil_radius(graph),
-            "forward": graph,
-        },
-    )
+    ctx = context(b, graph, copy_into(b, graph), dep)
+    names, seeds = cotangent_seeds(b, graph, dep)
+    grads = sweep(ctx, rules, {k: v for k, v in seeds.items()})
+    return summed_graph(graph, name, b, grads, names, stencil_radius(graph))

@@ -1,0 +1,134 @@
+"""Turning what a user names on the command line into a `Program`: a built-in or a .py file.
+
+Sits on top of the pipeline, beside the CLI: it finds the program; tracing and running it are
+the core's job. A spec is a built-in name (`circle`), a path (`shader.py`, when the file
+defines exactly one program) or a path and a name (`shader.py:glow`). Every failure is a
+`ProgramLoadError` that says what went wrong, where, and what to do instead.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import sys
+import traceback
+from pathlib import Path
+
+from dirax.errors import ProgramLoadError
+from dirax.program import Program
+from dirax.shaders import BUILTINS
+
+
+def load_program(spec: str) -> Program:
+    """The program a spec names: a built-in name, `path.py` or `path.py:name`."""
+    if spec in BUILTINS:
+        return BUILTINS[spec]
+    path, name = _split(spec)
+    if path is None:
+        raise ProgramLoadError(
+            f"no built-in program {spec!r}; the built-ins are: {', '.join(BUILTINS)}. "
+            "To load your own, give a path to a .py file (path.py or path.py:name)"
+        )
+    programs = _programs_in(path)
+    return _pick(programs, path, name)
+
+
+def _split(spec: str) -> tuple[Path | None, str | None]:
+    """(path, name) for a file spec, (None, None) for something that is not one."""
+    head, sep, tail = spec.rpartition(":")
+    if sep and tail.isidentifier() and head.endswith(".py"):
+        return Path(head), tail
+    if spec.endswith(".py") or os.sep in spec or "/" in spec:
+        return Path(spec), None
+    return None, None
+
+
+def _programs_in(path: Path) -> dict[str, Program]:
+    """Run the file as a module; its programs by attribute name (those defined in it first)."""
+    if not path.is_file():
+        what = "is a folder, not a file" if path.is_dir() else "does not exist"
+        raise ProgramLoadError(
+            f"cannot load {str(path)!r}: the file {what}. Give a built-in name "
+            f"({', '.join(BUILTINS)}) or the path to a .py file defining a @dx.program"
+        )
+    try:
+        source = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        raise ProgramLoadError(f"cannot read {str(path)!r}: {error}") from None
+    try:
+        code = compile(source, str(path), "exec")
+    except SyntaxError as error:
+        raise ProgramLoadError(_syntax_message(path, error)) from None
+    module = _run(path, code)
+    found = {k: v for k, v in vars(module).items() if isinstance(v, Program)}
+    own = {k: v for k, v in found.items() if getattr(v.fn, "__module__", None) == module.__name__}
+    return own or found
+
+
+def _syntax_message(path: Path, error: SyntaxError) -> str:
+    line = error.lineno or 0
+    text = (error.text or "").rstrip("\n")
+    shown = f"\n    {text.strip()}" if text.strip() else ""
+    return (
+        f"{path}:{line}: syntax error: {error.msg}{shown}\n"
+        "Fix the file so that Python can import it, then run dirax again."
+    )
+
+
+def _run(path: Path, code) -> object:
+    """Execute compiled code as a fresh module (its folder importable while it runs)."""
+    digest = hashlib.sha1(str(path.resolve()).encode()).hexdigest()[:10]
+    module_name = f"dirax_user_{path.stem if path.stem.isidentifier() else 'file'}_{digest}"
+    spec = importlib.util.spec_from_loader(module_name, loader=None, origin=str(path))
+    module = importlib.util.module_from_spec(spec)
+    module.__file__ = str(path)
+    folder = str(path.resolve().parent)
+    sys.modules[module_name] = module
+    sys.path.insert(0, folder)
+    try:
+        exec(code, module.__dict__)
+    except (Exception, SystemExit) as error:
+        del sys.modules[module_name]
+        raise ProgramLoadError(_import_message(path, error)) from None
+    finally:
+        if folder in sys.path:
+            sys.path.remove(folder)
+    return module
+
+
+def _import_message(path: Path, error: BaseException) -> str:
+    frames = traceback.extract_tb(error.__traceback__)
+    own = [f for f in frames if os.path.abspath(f.filename) == os.path.abspath(path)]
+    where = f"{path}:{own[-1].lineno}" if own else str(path)
+    code = f"\n    {own[-1].line}" if own and own[-1].line else ""
+    return (
+        f"{where}: importing the file raised {type(error).__name__}: {error}{code}\n"
+        "Fix the error so that the file imports cleanly, then run dirax again."
+    )
+
+
+def _pick(programs: dict[str, Program], path: Path, name: str | None) -> Program:
+    if not programs:
+        raise ProgramLoadError(
+            f"{path} is not a program file: it defines no dirax program. Decorate a function "
+            "with @dx.program(params={...}, axes=('x', 'y')) at the top level of the file"
+        )
+    if name is not None:
+        if name in programs:
+            return programs[name]
+        by_name = [p for p in programs.values() if p.name == name]
+        if by_name:
+            return by_name[0]
+        raise ProgramLoadError(
+            f"{path} defines no program called {name!r}; it defines: {', '.join(programs)}"
+        )
+    distinct = {id(p): k for k, p in programs.items()}
+    if len(distinct) > 1:
+        names = ", ".join(distinct.values())
+        first = next(iter(distinct.values()))
+        raise ProgramLoadError(
+            f"{path} defines {len(distinct)} programs ({names}); pick one with "
+            f"{path}:NAME, e.g. {path}:{first}"
+        )
+    return next(iter(programs.values()))

@@ -1,0 +1,50 @@
+"""Built-in shader programs, one file each, on top of the pipeline (they only use `dirax`).
+
+`BUILTINS` maps each name to its `dirax.Program`; `get(name)` looks one up. A program may carry
+`default_size = (width, height)`, the size its default parameters are laid out for; the others
+are laid out for `DEFAULT_SIZE`.
+"""
+
+from __future__ import annotations
+
+from dirax.errors import ProgramLoadError
+from dirax.program import Program
+from dirax.shaders.circle import circle
+from dirax.shaders.olympic_rings import olympic_rings
+from dirax.shaders.rectangle import rectangle
+from dirax.shaders.ring import ring
+
+DEFAULT_SIZE = (256, 256)
+
+BUILTINS: dict[str, Program] = {
+    "circle": circle,
+    "ring": ring,
+    "rectangle": rectangle,
+    "olympic_rings": olympic_rings,
+}
+
+
+def get(name: str) -> Program:
+    """The built-in program called `name`."""
+    if name not in BUILTINS:
+        raise ProgramLoadError(
+            f"no built-in program {name!r}; the built-ins are: {', '.join(BUILTINS)}"
+        )
+    return BUILTINS[name]
+
+
+def default_size(program: Program) -> tuple[int, int]:
+    """The (width, height) a program's defaults are laid out for."""
+    return tuple(getattr(program, "default_size", DEFAULT_SIZE))
+
+
+__all__ = [
+    "BUILTINS",
+    "DEFAULT_SIZE",
+    "circle",
+    "default_size",
+    "get",
+    "olympic_rings",
+    "rectangle",
+    "ring",
+]

@@ -1,0 +1,115 @@
+"""The Aδ transform: gradients that see discontinuities, as one IR -> IR pass (ch. 2 §2.5).
+
+For every sampling axis a and side s in {-1, +1} the reverse sweep is instantiated once with
+the Aδ rules, reading the neighbour at offset s along a (2m instantiations for m axes; the
+forward values are shared, neighbours are NEIGHBOR reads of them). Per instantiation:
+
+1. a half kernel that sees more than one visible flip of an H node with continuous argument
+   contributes nothing (nullification, §2.5);
+2. the two halves of an axis are averaged: U[-Δx, 0] and U[0, Δx] (§2.5);
+3. per sample, the axis whose discontinuity is most perpendicular, i.e. with the largest
+   |Δg| among its flips, is kept (§2.5.1; ties go to the later axis, an axis that saw nothing
+   loses, and axis 0 is kept when no axis saw anything).
+
+Parameters that no discontinuity depends on (non-Dirac) get plain AD, in the same graph.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from dirax.analysis import analyze, dirac_params, stencil_radius
+from dirax.ir.graph import Graph
+from dirax.ir.node import GraphBuilder, Node
+from dirax.ir.ops import Op
+from dirax.ir.verify import verify
+from dirax.transforms.ad import VJP_RULES
+from dirax.transforms.adelta.rules import ADELTA_RULES, NOTHING_SAMPLED, AdeltaContext
+from dirax.transforms.reverse import (
+    SweepContext,
+    copy_into,
+    cotangent_seeds,
+    summed_graph,
+    sweep,
+)
+
+
+@dataclass(frozen=True)
+class AdeltaOptions:
+    """Choices the dissertation leaves open (spec §14), with its defaults."""
+
+    product_rule: str = "symmetric"  # Table 2.2; "biased" applies Eq. 2.12 to every product
+    nullify: bool = True  # zero a half kernel that sees more than one discontinuity
+    axes: tuple[int, ...] | None = None  # sampling axes to use (None: all of the program's)
+
+    def __post_init__(self):
+        if self.product_rule not in ("symmetric", "biased"):
+            raise ValueError(f"product_rule is 'symmetric' or 'biased', got {self.product_rule!r}")
+
+
+@dataclass
+class _Half:
+    grads: dict[tuple[str, int], Node]
+    count: Node
+    smallest: Node
+
+
+def adelta_transform(graph: Graph, options: AdeltaOptions = AdeltaOptions()) -> Graph:
+    """The Aδ gradient graph of `graph`: same interface as transforms.ad.ad_transform."""
+    b = GraphBuilder()
+    dep = analyze(graph)
+    new = copy_into(b, graph)
+    names, seeds = cotangent_seeds(b, graph, dep)
+    grads = sweep(SweepContext(b, graph, new, dep), VJP_RULES, seeds)  # non-Dirac: plain AD
+    dirac = sorted(dirac_params(graph, dep))
+    axes = options.axes if options.axes is not None else tuple(range(len(graph.axes)))
+    if dirac and axes:
+        per_axis = []
+        for axis in axes:
+            halves = []
+            for side in (-1, 1):
+                ctx = AdeltaContext(
+                    b, graph, new, dep, axis=axis, offset=side, product_rule=options.product_rule
+                )
+                found = sweep(ctx, ADELTA_RULES, seeds)
+                count, smallest = ctx.summary()
+                halves.append(_Half(found, count, smallest))
+            per_axis.append(_combine_halves(b, halves, dirac, options.nullify))
+        grads.update(_choose_axis(b, per_axis, dirac))
+    out = summed_graph(graph, f"{graph.name}.adelta", b, grads, names, stencil_radius(graph))
+    out.meta["dirac"] = tuple(dirac)
+    return verify(out)
+
+
+def _combine_halves(b: GraphBuilder, halves: list[_Half], dirac, nullify: bool):
+    """Average the two half kernels of one axis; return (grads, smallest |Δg| seen)."""
+    zero, half = b.const(0.0), b.const(0.5)
+    kept = []
+    for h in halves:
+        keep = b.node(Op.LE, h.count, b.const(1.0)) if nullify else b.const(True)
+        kept.append({c: b.node(Op.SELECT, keep, h.grads[c], zero) for c in dirac if c in h.grads})
+    grads = {}
+    for c in dirac:
+        parts = [k[c] for k in kept if c in k]
+        if parts:
+            total = parts[0] if len(parts) == 1 else b.node(Op.ADD, parts[0], parts[1])
+            grads[c] = b.node(Op.MUL, half, total)
+    smallest = b.node(Op.MIN, halves[0].smallest, halves[1].smallest)
+    return grads, smallest
+
+
+def _choose_axis(b: GraphBuilder, per_axis, dirac):
+    """Per sample, the gradient of the axis with the largest |Δg| among those that saw a flip."""
+    best_grads, best_d = per_axis[0]
+    best_grads = dict(best_grads)
+    big = b.const(NOTHING_SAMPLED)
+    for grads, d in per_axis[1:]:
+        saw = b.node(Op.LT, d, big)
+        best_saw_nothing = b.node(Op.GE, best_d, big)
+        take = b.node(Op.AND, saw, b.node(Op.OR, best_saw_nothing, b.node(Op.GE, d, best_d)))
+        zero = b.const(0.0)
+        for c in dirac:
+            new, old = grads.get(c, zero), best_grads.get(c, zero)
+            best_grads[c] = b.node(Op.SELECT, take, new, old)
+        best_d = b.node(Op.SELECT, take, d, best_d)
+    return best_grads
