@@ -35,24 +35,23 @@ def unflatten(program, sums) -> dict[str, np.ndarray]:
     return out
 
 
-def _transform_vjp(transform: str, program, params, cotangent, backend, seed):
+def _transform_vjp(transform: str, program, params, cotangent, backend, seed, dtype=None):
     graph = compile_graph(program, transform)
     shape, inputs = cotangent_fields(program, cotangent)
     values = resolve(program.params, params, program.name)
-    result = get_backend(backend).evaluate(graph, shape, values, inputs, seed=seed)
+    options = {"dtype": np.dtype(dtype)} if dtype is not None and backend == "numpy" else {}
+    result = get_backend(backend).evaluate(graph, shape, values, inputs, seed=seed, **options)
     return unflatten(program, result.sums)
 
 
-def ad_vjp(program, params, cotangent, backend="jax", seed=0):
-    """Classic reverse-mode AD: zero through every jump."""
-    return _transform_vjp("ad", program, params, cotangent, backend, seed)
+def ad_vjp(program, params, cotangent, backend="jax", seed=0, dtype=None):
+    """Classic reverse-mode AD: zero through every jump. `dtype` applies to backend="numpy"."""
+    return _transform_vjp("ad", program, params, cotangent, backend, seed, dtype)
 
 
-def adelta_vjp(program, params, cotangent, backend="jax", seed=0):
+def adelta_vjp(program, params, cotangent, backend="jax", seed=0, dtype=None):
     """Aδ: the gradient of the program prefiltered along its sampling axes (ch. 2)."""
-    if not program.axes:
-        raise GradientError("adelta needs sampling axes")
-    return _transform_vjp("adelta", program, params, cotangent, backend, seed)
+    return _transform_vjp("adelta", program, params, cotangent, backend, seed, dtype)
 
 
 def fd_vjp(program, params, cotangent, backend="jax", seed=0, step=1e-3):
