@@ -49,6 +49,7 @@ from dirax.errors import (
     UnsupportedOpError,
 )
 from dirax.program import Program, program
+from dirax.random_variables import clean_params, with_random_variables
 
 
 def jax_function(program, width=None, height=None, method="ad", *, shape=None, seed=0):
@@ -77,6 +78,7 @@ __all__ = [
     "abs",
     "atan2",
     "clamp",
+    "clean_params",
     "compile_graph",
     "cos",
     "cross",
@@ -106,4 +108,5 @@ __all__ = [
     "vec2",
     "vec3",
     "vec4",
+    "with_random_variables",
 ]

@@ -82,7 +82,38 @@ def fd_vjp(program, params, cotangent, backend="jax", seed=0, step=1e-3):
     return out
 
 
-METHODS = {"ad": ad_vjp, "adelta": adelta_vjp, "fd": fd_vjp}
+def spsa_vjp(program, params, cotangent, backend="jax", seed=0, step=1e-3, samples=1):
+    """Simultaneous perturbation: mean over `samples` Rademacher directions D of
+    (L(p + h D) - L(p - h D)) / 2h * D with L = <cotangent, output>; 2 renders per sample."""
+    if not (isinstance(step, int | float) and step > 0 and np.isfinite(step)):
+        raise GradientError(f"the SPSA step must be a positive number, got {step!r}")
+    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
+        raise GradientError(f"SPSA needs samples >= 1, got {samples!r}")
+    shape, _ = cotangent_fields(program, cotangent)
+    cot = np.asarray(cotangent, dtype=np.float64)
+    base = resolve(program.params, params, program.name)
+    graph = compile_graph(program)
+    module = get_backend(backend)
+    rng = np.random.default_rng(seed)
+    total = {k: np.zeros_like(v) for k, v in base.items()}
+    for _ in range(samples):
+        direction = {k: rng.choice([-1.0, 1.0], size=v.shape) for k, v in base.items()}
+        losses = []
+        for sign in (1.0, -1.0):
+            moved = {k: v + sign * step * direction[k] for k, v in base.items()}
+            fields = module.evaluate(graph, shape, moved, seed=seed).fields
+            image = np.stack(fields, axis=-1) if program.output_size else fields[0]
+            losses.append(float(np.sum(cot * image)))
+        slope = (losses[0] - losses[1]) / (2 * step)
+        for k in total:
+            total[k] += slope * direction[k] / samples
+    return {
+        spec.name: total[spec.name] if spec.is_vector else total[spec.name].reshape(())
+        for spec in program.params
+    }
+
+
+METHODS = {"ad": ad_vjp, "adelta": adelta_vjp, "fd": fd_vjp, "spsa": spsa_vjp}
 TRANSFORM_METHODS = ("ad", "adelta")
 
 

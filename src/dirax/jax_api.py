@@ -21,13 +21,17 @@ JAX_METHODS = {"ad": "ad", "adelta": "adelta"}
 
 
 def jax_function(program, width=None, height=None, method="ad", *, shape=None, seed=0):
-    """`f(params_dict) -> jnp image` ((H, W) or (H, W, C)); gradients by `method`."""
+    """`f(params_dict, seed=None) -> jnp image` ((H, W) or (H, W, C)); gradients by `method`.
+
+    `seed` (an int or a traced uint32) feeds the program's `dx.random()` streams; it defaults to
+    the `seed` given here, so programs with random variables can redraw noise per iteration.
+    """
     if method not in JAX_METHODS:
         raise GradientError(
             f"jax_function supports methods {', '.join(JAX_METHODS)}; got {method!r}"
         )
     dims = program.grid_dims(width, height, shape)
-    seed = check_seed(seed)
+    default_seed = check_seed(seed)
     forward = jax_backend.lower(compile_graph(program), dims)
     backward = jax_backend.lower(compile_graph(program, JAX_METHODS[method]), dims)
     defaults = {p.name: np.asarray(p.default, dtype=np.float32) for p in program.params}
@@ -54,17 +58,18 @@ def jax_function(program, width=None, height=None, method="ad", *, shape=None, s
         return fields[0] if channels == 0 else jnp.stack(fields, axis=-1)
 
     @jax.custom_vjp
-    def f(params):
-        fields, _ = forward(full_params(params), {}, seed)
+    def f_seeded(params, noise_seed):
+        fields, _ = forward(full_params(params), {}, noise_seed)
         return image(fields)
 
-    def f_fwd(params):
-        return f(params), params
+    def f_fwd(params, noise_seed):
+        return f_seeded(params, noise_seed), (params, noise_seed)
 
-    def f_bwd(params, cot):
+    def f_bwd(residuals, cot):
+        params, noise_seed = residuals
         cot_fields = [cot] if channels == 0 else [cot[..., c] for c in range(channels)]
         inputs = {f"cot:{i}": c for i, c in enumerate(cot_fields)}
-        _, sums = backward(full_params(params), inputs, seed)
+        _, sums = backward(full_params(params), inputs, noise_seed)
         grads, k = {}, 0
         for spec in program.params:
             part = jnp.stack(sums[k : k + spec.size])
@@ -73,7 +78,14 @@ def jax_function(program, width=None, height=None, method="ad", *, shape=None, s
                 grads[spec.name] = part.reshape(jnp.shape(params[spec.name])).astype(
                     jnp.result_type(params[spec.name], jnp.float32)
                 )
-        return (grads,)
+        return (grads, None)  # the seed is not differentiable
 
-    f.defvjp(f_fwd, f_bwd)
+    f_seeded.defvjp(f_fwd, f_bwd)
+
+    def f(params, seed=None):
+        chosen = default_seed if seed is None else seed
+        return f_seeded(params, jnp.asarray(chosen, dtype=jnp.uint32))
+
+    f.program = program
+    f.shape = dims
     return f

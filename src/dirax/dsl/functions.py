@@ -178,13 +178,19 @@ def random(stream: int | None = None):
 
     The numbers are a fixed function of (sample index, stream, seed); the seed is given when
     the program is run (`render(..., seed=...)`), so the same seed gives the same image.
+    Without `stream`, each call takes the next unused stream; streams from 2**20 up are
+    reserved for dirax's own random variables.
     """
     trace = active_trace("dx.random()")
     if stream is None:
         stream = trace.next_stream
-    if not isinstance(stream, int) or stream < 0:
+        trace.next_stream += 1
+    elif not isinstance(stream, int) or stream < 0:
         raise trace_error(f"random streams are integers >= 0, got {stream!r}")
-    trace.next_stream = builtins_max(trace.next_stream, stream + 1)
+    else:
+        trace.next_stream = (
+            builtins_max(trace.next_stream, stream + 1) if stream < 2**20 else (trace.next_stream)
+        )
     return Expr(trace.builder.leaf(Op.RANDOM, stream, loc=user_location()), trace)
 
 

@@ -1,0 +1,101 @@
+"""Random variables on Dirac parameters (dissertation §3.3): jitter that samples hidden jumps.
+
+Some discontinuities never fall between two grid samples: two overlapping rings pick the same
+front ring over the whole overlap, so their depth comparison never flips and no gradient can
+fix a wrong interlocking. `with_random_variables(program)` returns a new program in which
+every Dirac parameter component theta_i (one that a discontinuity depends on) is replaced, at
+every sample, by
+
+    theta_i(sample) = theta_i + s_i * range_i * (U_i(sample) - 1/2),   U_i ~ U[0, 1),
+
+with one learnable scale s_i per component, declared as a new parameter `<name>__scale`
+(same shape as the parameter). range_i is the declared hi - lo (1 when unbounded). Because
+the noise varies per sample, it also counts as a sampling dimension for Aδ (neighbour values
+differ), so the rules stay unchanged; gradients flow to the scales like to any parameter.
+The noise is a fixed function of (sample, stream, seed): pass a new `seed` per iteration to
+redraw it, the same seed to reproduce it. Set every scale to 0 to render the clean program.
+"""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+from dirax.analysis import dirac_params
+from dirax.dsl.functions import random
+from dirax.dsl.params import param
+from dirax.dsl.values import Vec
+from dirax.errors import ParamError
+from dirax.program import Program
+
+SCALE_SUFFIX = "__scale"
+FIRST_STREAM = 2**20  # random streams of the jitter, clear of the program's own
+
+
+def _span(lo: float, hi: float) -> float:
+    return hi - lo if math.isfinite(hi - lo) and hi > lo else 1.0
+
+
+def with_random_variables(program: Program, scale: float = 1.0, exclude=(), max_scale=10.0):
+    """A copy of `program` whose Dirac parameters jitter per sample with learnable scales.
+
+    `scale` is the initial (default) value of every `<name>__scale`; `exclude` names parameters
+    that must not be perturbed (e.g. those a ray-marching loop depends on).
+    """
+    names = {p.name for p in program.params}
+    unknown = [e for e in exclude if e not in names]
+    if unknown:
+        raise ParamError(f"exclude names no parameter of {program.name!r}: {unknown}")
+    if not 0 <= scale <= max_scale:
+        raise ParamError(f"the initial noise scale must be in [0, {max_scale}], got {scale}")
+    dirac = dirac_params(program.graph)
+    noisy = {
+        spec.name: [i for i in range(spec.size) if (spec.name, i) in dirac]
+        for spec in program.params
+        if spec.name not in exclude and any((spec.name, i) in dirac for i in range(spec.size))
+    }
+    specs = {s.name: s for s in program.params}
+    declarations = {}
+    for spec in program.params:
+        default = spec.default if spec.is_vector else spec.default[0]
+        lo = spec.lo if spec.is_vector else spec.lo[0]
+        hi = spec.hi if spec.is_vector else spec.hi[0]
+        declarations[spec.name] = param(default, lo=lo, hi=hi)
+    for name in noisy:
+        spec = specs[name]
+        init = (scale,) * spec.size if spec.is_vector else scale
+        declarations[name + SCALE_SUFFIX] = param(init, lo=0.0, hi=max_scale)
+
+    def perturbed(*args):
+        *axes, p = args
+        values, stream = {}, FIRST_STREAM
+        for name, spec in specs.items():
+            value = getattr(p, name)
+            if name in noisy:
+                s = getattr(p, name + SCALE_SUFFIX)
+                comps = list(value) if spec.is_vector else [value]
+                scales = list(s) if spec.is_vector else [s]
+                for i in noisy[name]:
+                    jitter = random(stream) - 0.5
+                    stream += 1
+                    comps[i] = comps[i] + scales[i] * _span(spec.lo[i], spec.hi[i]) * jitter
+                if spec.is_vector:
+                    value = Vec(*comps) if spec.size <= 4 else tuple(comps)
+                else:
+                    value = comps[0]
+            values[name] = value
+        return program.fn(*axes, SimpleNamespace(**values))
+
+    perturbed.__doc__ = program.__doc__
+    out = Program(perturbed, declarations, program.axes, f"{program.name}+rv")
+    out.noisy = {n: tuple(ix) for n, ix in noisy.items()}
+    out.base = program
+    for attr in ("default_size",):
+        if hasattr(program, attr):
+            setattr(out, attr, getattr(program, attr))
+    return out
+
+
+def clean_params(params: dict) -> dict:
+    """The parameters without their noise scales (to render or export the fitted program)."""
+    return {k: v for k, v in params.items() if not k.endswith(SCALE_SUFFIX)}
