@@ -10,8 +10,9 @@ peers, timed in the same run and round-robin so machine noise hits all alike:
   hand NumPy              the same math in NumPy, float32, whole frame at once
   dirax NumPy reference   `numpy_ref.evaluate` (the reference interpreter, tiled)
 
-and two diagnostic variants of dirax: params pre-placed on the device as float32, and the
-dirax fields stacked with `jnp.stack(..., -1)` inside one jit (a proposed backend change).
+and two diagnostic variants: every JAX case again with params pre-placed on the device as
+float32, and the dirax fields stacked into one (C, H, W) array with `jnp.stack(fields, 0)`
+inside one jit (a proposed backend change: one output instead of one per channel).
 All images are checked to agree (max |diff| <= --tol) before anything is timed. A small
 table of the compiled HLO (fusions, compares, outputs) shows how XLA scheduled each variant.
 
@@ -34,6 +35,8 @@ import numpy as np
 from dirax.backends import jax_backend, numpy_ref
 from dirax.compile import compile_graph
 from dirax.dsl.params import resolve
+from dirax.ir.graph import topo_order
+from dirax.ir.ops import DType, Op
 from dirax.shaders.olympic_rings import N_RINGS, olympic_rings
 
 GOAL = 0.9  # dirax throughput / hand-written JAX throughput
@@ -104,6 +107,63 @@ def hand_numpy(width: int, height: int, p) -> np.ndarray:
     return color
 
 
+def packed_lowering(graph, shape):
+    """Prototype of a proposed backend change: lower the C channel outputs as one (H, W, C) array.
+
+    The dirax IR is scalarised, so a vec3 `select` is three SELECT nodes sharing a condition.
+    Here isomorphic nodes across channels are packed (as an SLP vectoriser does): a tuple of
+    nodes with the same op becomes one jnp call over a trailing channel axis, a tuple of one
+    shared node is its scalar value with a length-1 channel axis, a tuple of different leaves
+    is stacked. Only what olympic_rings needs (CONST, AXIS, PARAM leaves, one tile) is covered.
+    """
+    width, height = shape
+
+    def render(params):
+        params = {k: jnp.asarray(v, jnp.float32).reshape(-1) for k, v in params.items()}
+        x = jnp.arange(width, dtype=jnp.float32)[None, :] + 0.5
+        y = jnp.arange(height, dtype=jnp.float32)[:, None] + 0.5
+        scalar, packed = {}, {}
+
+        def value(node):  # one node over the grid (iterative: sources before users)
+            for n in topo_order((node,)):
+                if n.id in scalar:
+                    continue
+                if n.op is Op.CONST:
+                    v = jnp.asarray(n.arg, jnp.bool_ if n.dtype is DType.BOOL else jnp.float32)
+                elif n.op is Op.AXIS:
+                    v = (x, y)[n.arg]
+                elif n.op is Op.PARAM:
+                    v = params[n.arg[0]][n.arg[1]]
+                else:
+                    v = jax_backend.LOWERING[n.op](*[scalar[s.id] for s in n.src])
+                scalar[n.id] = v
+            return scalar[node.id]
+
+        def pack(nodes):
+            key = tuple(n.id for n in nodes)
+            if key in packed:
+                return packed[key]
+            first = nodes[0]
+            if all(n is first for n in nodes):
+                out = jnp.asarray(value(first))[..., None]
+            elif first.src and all(
+                n.op is first.op and len(n.src) == len(first.src) for n in nodes
+            ):
+                srcs = [pack(tuple(n.src[k] for n in nodes)) for k in range(len(first.src))]
+                out = jax_backend.LOWERING[first.op](*srcs)
+            else:
+                parts = [jnp.asarray(value(n)) for n in nodes]
+                full = jnp.broadcast_shapes(*[q.shape for q in parts])
+                out = jnp.stack([jnp.broadcast_to(q, full) for q in parts], axis=-1)
+            packed[key] = out
+            return out
+
+        out = pack(tuple(graph.outputs))
+        return jnp.broadcast_to(out, (height, width, len(graph.outputs))).astype(jnp.float32)
+
+    return jax.jit(render)
+
+
 def hlo_stats(jitted, *args) -> tuple[int, int, int]:
     """(fusions, compare ops, outputs) in the optimised HLO XLA compiled for `jitted`."""
     text = jitted.lower(*args).compile().as_text()
@@ -136,7 +196,9 @@ def main(argv=None) -> int:
     device_params = {k: jnp.asarray(v, jnp.float32) for k, v in params.items()}
     seed = np.uint32(0)
     dirax_fn = jax_backend.lower(graph, (w, h))
-    stacked_fn = jax.jit(lambda p, i, s: jnp.stack(dirax_fn(p, i, s)[0], axis=-1))
+    # proposed backend change: the fields leave the jit as one (C, H, W) array
+    stacked_fn = jax.jit(lambda p, i, s: jnp.stack(dirax_fn(p, i, s)[0], axis=0))
+    packed_fn = packed_lowering(graph, (w, h))
     channels_fn, rgb_fn = hand_jax_channels(w, h), hand_jax_rgb(w, h)
 
     def block(out):
@@ -163,8 +225,13 @@ def main(argv=None) -> int:
             args.repeats,
             np.asarray,
         )
-        cases["dirax JAX + jnp.stack in jit" + tag] = (
+        cases["dirax JAX, fields stacked in jit" + tag] = (
             lambda p=p: block(stacked_fn(p, {}, seed)),
+            args.repeats,
+            lambda out: np.moveaxis(np.asarray(out), 0, -1),
+        )
+        cases["dirax IR, channels packed (prototype)" + tag] = (
+            lambda p=p: block(packed_fn(p)),
             args.repeats,
             np.asarray,
         )
@@ -221,7 +288,8 @@ def main(argv=None) -> int:
         ("dirax JAX", dirax_fn, (params, {}, seed)),
         ("hand JAX, per channel", channels_fn, (params,)),
         ("hand JAX, (H, W, 3)", rgb_fn, (params,)),
-        ("dirax JAX + jnp.stack in jit", stacked_fn, (params, {}, seed)),
+        ("dirax JAX, fields stacked in jit", stacked_fn, (params, {}, seed)),
+        ("dirax IR, channels packed (prototype)", packed_fn, (params,)),
     ]
     hlo_headers = ["compiled variant", "fusions", "compare ops", "outputs"]
     hlo_rows = [[name, *hlo_stats(fn, *a)] for name, fn, a in hlo_cases]
@@ -232,7 +300,7 @@ def main(argv=None) -> int:
     vs_channels = ms["hand JAX, per channel"] / base
     vs_rgb = ms["hand JAX, (H, W, 3)"] / base
     vs_numpy = ms["hand NumPy f32"] / base
-    fixed = ms["hand JAX, (H, W, 3)"] / ms["dirax JAX + jnp.stack in jit"]
+    fixed = ms["hand JAX, (H, W, 3)"] / ms["dirax JAX, fields stacked in jit"]
 
     def verdict(r):
         return "meets" if r >= GOAL else "misses"

@@ -48,6 +48,7 @@ from dirax.errors import (
     TraceError,
     UnsupportedOpError,
 )
+from dirax.optimize import metrics
 from dirax.program import Program, program
 from dirax.random_variables import clean_params, with_random_variables
 
@@ -90,6 +91,7 @@ __all__ = [
     "length",
     "log",
     "max",
+    "metrics",
     "min",
     "mix",
     "mod",

@@ -14,7 +14,7 @@ from dirax.backends import get_backend
 from dirax.compile import compile_graph
 from dirax.dsl.params import resolve
 from dirax.errors import GradientError, check_seed
-from dirax.ir.graph import Graph
+from dirax.transforms.reverse import field_outputs
 
 
 def cotangent_fields(program, cotangent) -> tuple[tuple[int, ...], dict[str, np.ndarray]]:
@@ -146,14 +146,7 @@ def gradient_map(program, params, name, shape, method="adelta", backend="jax", s
         raise GradientError(f"gradient_map supports {', '.join(TRANSFORM_METHODS)} and fd")
     graph = compile_graph(program, method)
     wanted = [i for i, n in enumerate(graph.output_names) if n.startswith(f"grad:{name}:")]
-    fields_graph = Graph(
-        f"{graph.name}.map",
-        tuple(graph.outputs[i] for i in wanted),
-        graph.axes,
-        graph.params,
-        tuple(graph.output_names[i] for i in wanted),
-        inputs=graph.inputs,
-    )
+    fields_graph = field_outputs(graph, wanted)
     module = get_backend(backend)
     out = np.zeros((*grid_array, channels, spec.size))
     for c in range(channels):

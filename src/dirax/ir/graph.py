@@ -6,10 +6,11 @@ node appears once) and build a new graph with a fresh `GraphBuilder`.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 
-from dirax.ir.node import Node
+from dirax.ir.node import GraphBuilder, Node
 from dirax.ir.ops import Op
 
 
@@ -84,3 +85,25 @@ def topo_order(roots: tuple[Node, ...] | list[Node]) -> tuple[Node, ...]:
             if s.id not in seen:
                 stack.append((s, False))
     return tuple(order)
+
+
+def copy_into(
+    builder: GraphBuilder, graph: Graph, leaf: Callable[[Node], Node | None] | None = None
+) -> dict[int, Node]:
+    """Rebuild every node of `graph` in `builder`; returns old node id -> new node.
+
+    `leaf`, if given, may return a replacement for a leaf (or None to keep it as it is).
+    """
+    new: dict[int, Node] = {}
+    for node in graph.nodes:
+        replacement = leaf(node) if leaf is not None and not node.src else None
+        if replacement is not None:
+            new[node.id] = replacement
+        elif node.op is Op.CONST:
+            new[node.id] = builder.const(node.arg)
+        elif not node.src:
+            new[node.id] = builder.leaf(node.op, node.arg, node.loc)
+        else:
+            src = [new[s.id] for s in node.src]
+            new[node.id] = builder.node(node.op, *src, arg=node.arg, loc=node.loc)
+    return new

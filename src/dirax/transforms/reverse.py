@@ -18,23 +18,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from dirax.analysis import Dependence, analyze, stencil_radius
-from dirax.ir.graph import Graph
+from dirax.ir.graph import Graph, copy_into
 from dirax.ir.node import GraphBuilder, Node
 from dirax.ir.ops import Op
-
-
-def copy_into(builder: GraphBuilder, graph: Graph) -> dict[int, Node]:
-    """Rebuild every node of `graph` in `builder`; returns old node id -> new node."""
-    new: dict[int, Node] = {}
-    for node in graph.nodes:
-        if node.op is Op.CONST:
-            new[node.id] = builder.const(node.arg)
-        elif not node.src:
-            new[node.id] = builder.leaf(node.op, node.arg, node.loc)
-        else:
-            src = [new[s.id] for s in node.src]
-            new[node.id] = builder.node(node.op, *src, arg=node.arg, loc=node.loc)
-    return new
 
 
 @dataclass
@@ -150,3 +136,18 @@ def gradient_graph(
     names, seeds = cotangent_seeds(b, graph, dep)
     grads = sweep(ctx, rules, {k: v for k, v in seeds.items()})
     return summed_graph(graph, name, b, grads, names, stencil_radius(graph))
+
+
+def field_outputs(graph: Graph, indices: list[int] | None = None) -> Graph:
+    """The same gradient graph with the chosen outputs returned per sample instead of summed
+    (a gradient *map*); `indices` None keeps every output."""
+    keep = list(range(len(graph.outputs))) if indices is None else list(indices)
+    return Graph(
+        f"{graph.name}.fields",
+        tuple(graph.outputs[i] for i in keep),
+        graph.axes,
+        graph.params,
+        tuple(graph.output_names[i] for i in keep),
+        inputs=graph.inputs,
+        meta={k: v for k, v in graph.meta.items() if k not in ("sum_outputs", "sum_pad")},
+    )

@@ -19,7 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from dirax.analysis import analyze, dirac_params, stencil_radius
-from dirax.ir.graph import Graph
+from dirax.ir.graph import Graph, copy_into
 from dirax.ir.node import GraphBuilder, Node
 from dirax.ir.ops import Op
 from dirax.ir.verify import verify
@@ -27,7 +27,6 @@ from dirax.transforms.ad import VJP_RULES
 from dirax.transforms.adelta.rules import ADELTA_RULES, NOTHING_SAMPLED, AdeltaContext
 from dirax.transforms.reverse import (
     SweepContext,
-    copy_into,
     cotangent_seeds,
     summed_graph,
     sweep,
@@ -41,6 +40,7 @@ class AdeltaOptions:
     product_rule: str = "symmetric"  # Table 2.2; "biased" applies Eq. 2.12 to every product
     nullify: bool = True  # zero a half kernel that sees more than one discontinuity
     axes: tuple[int, ...] | None = None  # sampling axes to use (None: all of the program's)
+    emit_axis_choice: bool = False  # add an output "axis_choice": the axis kept per sample
 
     def __post_init__(self):
         if self.product_rule not in ("symmetric", "biased"):
@@ -75,9 +75,22 @@ def adelta_transform(graph: Graph, options: AdeltaOptions = AdeltaOptions()) -> 
                 count, smallest = ctx.summary()
                 halves.append(_Half(found, count, smallest))
             per_axis.append(_combine_halves(b, halves, dirac, options.nullify))
-        grads.update(_choose_axis(b, per_axis, dirac))
+        chosen_grads, chosen = _choose_axis(b, per_axis, dirac, axes)
+        grads.update(chosen_grads)
+    else:
+        chosen = b.const(float(axes[0]) if axes else 0.0)
     out = summed_graph(graph, f"{graph.name}.adelta", b, grads, names, stencil_radius(graph))
     out.meta["dirac"] = tuple(dirac)
+    if options.emit_axis_choice:  # a field output, not summed
+        out = Graph(
+            out.name,
+            (*out.outputs, chosen),
+            out.axes,
+            out.params,
+            (*out.output_names, "axis_choice"),
+            inputs=out.inputs,
+            meta=out.meta,
+        )
     return verify(out)
 
 
@@ -98,12 +111,14 @@ def _combine_halves(b: GraphBuilder, halves: list[_Half], dirac, nullify: bool):
     return grads, smallest
 
 
-def _choose_axis(b: GraphBuilder, per_axis, dirac):
-    """Per sample, the gradient of the axis with the largest |Δg| among those that saw a flip."""
+def _choose_axis(b: GraphBuilder, per_axis, dirac, axes):
+    """Per sample, the gradient of the axis with the largest |Δg| among those that saw a flip,
+    and the index of that axis (a float field)."""
     best_grads, best_d = per_axis[0]
     best_grads = dict(best_grads)
+    best_axis = b.const(float(axes[0]))
     big = b.const(NOTHING_SAMPLED)
-    for grads, d in per_axis[1:]:
+    for axis, (grads, d) in zip(axes[1:], per_axis[1:], strict=True):
         saw = b.node(Op.LT, d, big)
         best_saw_nothing = b.node(Op.GE, best_d, big)
         take = b.node(Op.AND, saw, b.node(Op.OR, best_saw_nothing, b.node(Op.GE, d, best_d)))
@@ -112,4 +127,5 @@ def _choose_axis(b: GraphBuilder, per_axis, dirac):
             new, old = grads.get(c, zero), best_grads.get(c, zero)
             best_grads[c] = b.node(Op.SELECT, take, new, old)
         best_d = b.node(Op.SELECT, take, d, best_d)
-    return best_grads
+        best_axis = b.node(Op.SELECT, take, b.const(float(axis)), best_axis)
+    return best_grads, best_axis
