@@ -10,9 +10,14 @@ Stages, each timed on a fresh Program object so no cache hides work:
   trace           `prog.graph`: run the Python function with traced values, build and verify IR
   AD transform    `compile_graph(prog, "ad")` on an already traced program
   JAX forward     `jax_backend.lower(graph, grid)` + the first call (JAX tracing, XLA compile,
-                  one run at a small grid), block_until_ready; split into jax.jit lowering to
-                  StableHLO and XLA compilation on another fresh program
+                  one run at a small grid), block_until_ready
   JAX AD graph    the same first call for the gradient graph (cotangent fields as inputs)
+
+plus, for each JAX stage, a "stacked" variant that emulates a proposed backend change from
+outside (every output leaves the jit as one stacked array); the stacked forward is also split
+into jax.jit lowering to StableHLO and XLA compilation. JAX stages run in subprocesses capped
+at --mem-gb of address space and --timeout seconds, since XLA can exhaust the machine's
+memory on large graphs; a stage that hits either limit is reported as failed.
 
     python benchmarks/compile_time.py                  # >= 10,000 nodes, 64x64 grid
     python benchmarks/compile_time.py --quick          # >= 1,000 nodes
@@ -22,8 +27,12 @@ Stages, each timed on a fresh Program object so no cache hides work:
 from __future__ import annotations
 
 import argparse
+import json
 import math
+import resource
+import subprocess
 import sys
+import time
 
 import common
 import jax
@@ -79,78 +88,186 @@ def inputs_for(graph, grid) -> dict[str, np.ndarray]:
     return {name: np.ones(array_shape, np.float32) for name in graph.inputs}
 
 
-def first_call(graph, grid, params) -> tuple[float, float]:
-    """(seconds for lower() + the first call, seconds for a second call) at `grid`."""
-    inputs, seed = inputs_for(graph, grid), np.uint32(0)
+def child(stage: str, n_rings: int, grid: tuple[int, int]) -> dict:
+    """Run one JAX compile stage on a fresh program (in this process) and return its timings.
 
-    def call(fn):
-        return jax.block_until_ready(fn(params, inputs, seed))
+    forward: dirax `lower(graph, grid)` + first call. ad: the same for the AD gradient graph.
+    The `-stacked` variants are a proposed backend change, emulated from outside: every output
+    leaves the jit as one stacked array (forward: fields as (C, H, W); ad: the per-sample
+    gradient densities stacked, then summed in the same jit). forward-stacked also splits a
+    fresh first call into jax lowering and XLA compile.
+    """
+    import jax.numpy as jnp
 
-    first, fn = common.timed(lambda: jax_backend.lower(graph, grid))
-    t, _ = common.timed(lambda: call(fn))
-    again, _ = common.timed(lambda: call(fn))
-    return first + t, again
+    from dirax.ir.graph import Graph
+
+    prog = many_rings(n_rings)
+    values = resolve(prog.params, None, prog.name)
+    ad = stage.startswith("ad")
+    graph = compile_graph(prog, "ad" if ad else None)
+    args = (values, inputs_for(graph, grid), np.uint32(0))
+
+    def make(graph):
+        if stage == "ad-stacked":  # the summed outputs as fields, summed after stacking
+            assert tuple(graph.meta.get("sum_pad", (0, 0))) == (0, 0)
+            graph = Graph(
+                graph.name,
+                graph.outputs,
+                graph.axes,
+                graph.params,
+                graph.output_names,
+                inputs=graph.inputs,
+            )
+        fn = jax_backend.lower(graph, grid)
+        if stage == "forward-stacked":
+            return jax.jit(lambda *a: jnp.stack(fn(*a)[0], axis=0))
+        if stage == "ad-stacked":
+            return jax.jit(lambda *a: jnp.sum(jnp.stack(fn(*a)[0], axis=0), axis=(1, 2)))
+        return fn
+
+    out = {}
+    t_lower, fn = common.timed(lambda: make(graph))
+    t_first, _ = common.timed(lambda: jax.block_until_ready(fn(*args)))
+    out["first_call_s"] = t_lower + t_first
+    out["second_call_s"], _ = common.timed(lambda: jax.block_until_ready(fn(*args)))
+    if stage == "forward-stacked":
+        fn = make(many_rings(n_rings).graph)
+        out["jax_lower_s"], lowered = common.timed(lambda: fn.lower(*args))
+        out["xla_compile_s"], _ = common.timed(lambda: lowered.compile())
+    out["max_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return out
+
+
+def run_child(stage: str, n_rings: int, grid, mem_gb: float, timeout: float) -> dict:
+    """`child(stage)` in a subprocess capped at `mem_gb` of address space and `timeout` s."""
+
+    command = [sys.executable, __file__, "--child", stage, "--rings", str(n_rings)]
+    command += ["--grid", *map(str, grid), "--mem-gb", str(mem_gb)]
+    start = time.perf_counter()
+    try:
+        done = subprocess.run(command, capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return {"failed": f"no result within {timeout:g} s"}
+    elapsed = time.perf_counter() - start
+    lines = [ln for ln in done.stdout.splitlines() if ln.startswith("{")]
+    if done.returncode == 0 and lines:
+        return json.loads(lines[-1])
+    memory = any(w in done.stderr for w in ("bad_alloc", "MemoryError", "RESOURCE_EXHAUSTED"))
+    why = f"out of memory (> {mem_gb:g} GB address space)" if memory else "crashed"
+    tail = done.stderr.strip().splitlines()[-1:] or [""]
+    return {"failed": f"{why} after {elapsed:.0f} s, exit {done.returncode}", "stderr": tail[0]}
+
+
+def fmt(result: dict, key: str, digits: int = 2) -> str:
+    """The value, or for a failed stage its reason in the first-call cell and a dash elsewhere."""
+    if "failed" in result:
+        return "failed: " + result["failed"] if key == "first_call_s" else "—"
+    return f"{result[key]:.{digits}f}"
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--nodes", type=int, default=10_000, help="minimum forward graph size")
     parser.add_argument("--grid", type=int, nargs=2, default=(64, 64), metavar=("W", "H"))
+    parser.add_argument("--mem-gb", type=float, default=8.0, help="address-space cap per child")
+    parser.add_argument("--timeout", type=float, default=120.0, help="seconds per child")
     parser.add_argument("--quick", action="store_true", help="smoke run: >= 1,000 nodes")
     parser.add_argument("--write-results", action="store_true", help="update RESULTS.md")
+    parser.add_argument("--child", help=argparse.SUPPRESS)
+    parser.add_argument("--rings", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    grid = tuple(args.grid)
+    if args.child:
+        cap = int(args.mem_gb * 2**30)  # the child caps itself (no preexec_fn after JAX threads)
+        resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
+        print(json.dumps(child(args.child, args.rings, grid)))
+        return 0
     if args.quick:
         args.nodes = 1_000
-    grid = tuple(args.grid)
     machine = common.machine_line()
     print(machine)
 
     n_rings = rings_for(args.nodes)
-    values = resolve(many_rings(1).params, None, "many_rings")
-
     prog = many_rings(n_rings)
     t_trace, graph = common.timed(lambda: prog.graph)
     forward_nodes = len(graph.nodes)
-
     prog = many_rings(n_rings)
     _ = prog.graph
     t_ad, ad_graph = common.timed(lambda: compile_graph(prog, "ad"))
     ad_nodes = len(ad_graph.nodes)
+    print(f"{n_rings} rings: {forward_nodes} forward nodes, {ad_nodes} AD nodes")
 
-    t_fwd, t_fwd_run = first_call(many_rings(n_rings).graph, grid, values)
+    results = {}
+    for stage in ("forward", "forward-stacked", "ad", "ad-stacked"):
+        print(f"JAX stage {stage} ...", flush=True)
+        results[stage] = run_child(stage, n_rings, grid, args.mem_gb, args.timeout)
+        print("  ", results[stage], flush=True)
+    fwd, stacked = results["forward"], results["forward-stacked"]
+    ad, ad_stacked = results["ad"], results["ad-stacked"]
 
-    # the same first call, split: jax tracing + lowering to StableHLO, then XLA compilation
-    graph = many_rings(n_rings).graph
-    fn = jax_backend.lower(graph, grid)
-    call_args = (values, inputs_for(graph, grid), np.uint32(0))
-    t_jax_lower, lowered = common.timed(lambda: fn.lower(*call_args))
-    t_xla, _ = common.timed(lambda: lowered.compile())
-
-    prog = many_rings(n_rings)
-    t_bwd, t_bwd_run = first_call(compile_graph(prog, "ad"), grid, values)
-
-    total_fwd = t_trace + t_fwd
-    total_grad = t_trace + t_ad + t_bwd
-    headers = ["stage", "seconds", "graph nodes"]
+    size = f"{grid[0]}x{grid[1]}"
+    headers = ["stage", "seconds", "peak RSS of the process (MB)", "graph nodes"]
     rows = [
-        ["trace (prog.graph, incl. verify)", f"{t_trace:.2f}", forward_nodes],
-        ["AD transform (compile_graph 'ad')", f"{t_ad:.2f}", ad_nodes],
-        [f"JAX forward: lower + first call at {grid[0]}x{grid[1]}", f"{t_fwd:.2f}", ""],
-        ["  of which jax.jit lowering to StableHLO", f"{t_jax_lower:.2f}", ""],
-        ["  of which XLA compile", f"{t_xla:.2f}", ""],
-        ["  (second call, for scale)", f"{t_fwd_run:.4f}", ""],
-        [f"JAX AD graph: lower + first call at {grid[0]}x{grid[1]}", f"{t_bwd:.2f}", ""],
-        ["  (second call, for scale)", f"{t_bwd_run:.4f}", ""],
-        ["**total forward** (trace + JAX forward)", f"{total_fwd:.2f}", ""],
-        ["total gradient (trace + AD + JAX AD graph)", f"{total_grad:.2f}", ""],
+        ["trace (prog.graph, incl. verify)", f"{t_trace:.2f}", "", forward_nodes],
+        ["AD transform (compile_graph 'ad')", f"{t_ad:.2f}", "", ad_nodes],
+        [
+            f"JAX forward: lower + first call at {size}",
+            fmt(fwd, "first_call_s"),
+            fmt(fwd, "max_rss_mb", 0),
+            forward_nodes,
+        ],
+        ["  (second call, for scale)", fmt(fwd, "second_call_s", 4), "", ""],
+        [
+            f"JAX forward, fields stacked in jit: lower + first call at {size}",
+            fmt(stacked, "first_call_s"),
+            fmt(stacked, "max_rss_mb", 0),
+            forward_nodes,
+        ],
+        ["  of which jax.jit lowering to StableHLO", fmt(stacked, "jax_lower_s"), "", ""],
+        ["  of which XLA compile", fmt(stacked, "xla_compile_s"), "", ""],
+        ["  (second call, for scale)", fmt(stacked, "second_call_s", 4), "", ""],
+        [
+            f"JAX AD graph: lower + first call at {size}",
+            fmt(ad, "first_call_s"),
+            fmt(ad, "max_rss_mb", 0),
+            ad_nodes,
+        ],
+        ["  (second call, for scale)", fmt(ad, "second_call_s", 4), "", ""],
+        [
+            f"JAX AD graph, outputs stacked in jit: lower + first call at {size}",
+            fmt(ad_stacked, "first_call_s"),
+            fmt(ad_stacked, "max_rss_mb", 0),
+            ad_nodes,
+        ],
+        ["  (second call, for scale)", fmt(ad_stacked, "second_call_s", 4), "", ""],
     ]
-    print(f"\n{n_rings} rings, {forward_nodes} forward nodes, {ad_nodes} AD nodes\n")
+
+    def total(result, *extra):
+        return "n/a" if "failed" in result else f"{sum(extra) + result['first_call_s']:.2f}"
+
+    rows += [
+        ["total forward (trace + JAX forward)", total(fwd, t_trace), "", ""],
+        ["total forward, fields stacked in jit", total(stacked, t_trace), "", ""],
+        ["total gradient (trace + AD + JAX AD graph)", total(ad, t_trace, t_ad), "", ""],
+        ["total gradient, outputs stacked in jit", total(ad_stacked, t_trace, t_ad), "", ""],
+    ]
+    print()
     print(common.text_table(headers, rows))
-    met = "meets" if total_fwd < GOAL_S else "misses"
+
+    def verdict(result):
+        if "failed" in result:
+            return f"failed ({result['failed']}), so it misses the {GOAL_S:g} s goal"
+        t = t_trace + result["first_call_s"]
+        return f"took {t:.2f} s ({'meets' if t < GOAL_S else 'misses'} the {GOAL_S:g} s goal)"
+
+    def compile_s(result):
+        return result["failed"] if "failed" in result else f"{result['first_call_s']:.2f} s"
+
     summary = (
-        f"trace + JAX compile of the {forward_nodes}-node forward graph took {total_fwd:.2f} s "
-        f"({met} the {GOAL_S:g} s goal); the {ad_nodes}-node AD graph adds {t_ad:.2f} s of "
-        f"transform and {t_bwd:.2f} s of JAX compile."
+        f"trace + JAX compile of the {forward_nodes}-node forward graph {verdict(fwd)}; with the "
+        f"fields stacked in the jit it {verdict(stacked)}. JAX compile of the {ad_nodes}-node "
+        f"AD graph: {compile_s(ad)} as is, {compile_s(ad_stacked)} with its outputs stacked. "
+        f"Trace ({t_trace:.2f} s) and AD transform ({t_ad:.2f} s) are small next to JAX/XLA."
     )
     print(f"\n{summary}")
 
@@ -158,7 +275,9 @@ def main(argv=None) -> int:
         command = "python benchmarks/compile_time.py" + (" --quick" if args.quick else "")
         body = "\n\n".join(
             [
-                f"`{command}` — {n_rings} rings, one run per stage, each on a fresh program.",
+                f"`{command}` — {n_rings} rings, one run per stage, each on a fresh program; "
+                f"JAX stages in subprocesses capped at {args.mem_gb:g} GB address space and "
+                f"{args.timeout:g} s.",
                 f"Machine: {machine}.",
                 common.markdown_table(headers, rows),
                 f"Result: {summary}",

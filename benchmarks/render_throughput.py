@@ -10,9 +10,11 @@ peers, timed in the same run and round-robin so machine noise hits all alike:
   hand NumPy              the same math in NumPy, float32, whole frame at once
   dirax NumPy reference   `numpy_ref.evaluate` (the reference interpreter, tiled)
 
-and two diagnostic variants: every JAX case again with params pre-placed on the device as
-float32, and the dirax fields stacked into one (C, H, W) array with `jnp.stack(fields, 0)`
-inside one jit (a proposed backend change: one output instead of one per channel).
+and diagnostic variants for two proposed backend changes: the dirax fields stacked into one
+(C, H, W) array with `jnp.stack(fields, 0)` inside one jit (one output instead of one per
+channel), and `packed_lowering`, a prototype that lowers the same dirax graph with the
+channels packed along a trailing axis. Every JAX case runs again with params pre-placed on
+the device as float32, to separate parameter passing from compute.
 All images are checked to agree (max |diff| <= --tol) before anything is timed. A small
 table of the compiled HLO (fusions, compares, outputs) shows how XLA scheduled each variant.
 
@@ -300,17 +302,18 @@ def main(argv=None) -> int:
     vs_channels = ms["hand JAX, per channel"] / base
     vs_rgb = ms["hand JAX, (H, W, 3)"] / base
     vs_numpy = ms["hand NumPy f32"] / base
-    fixed = ms["hand JAX, (H, W, 3)"] / ms["dirax JAX, fields stacked in jit"]
+    stacked = ms["hand JAX, (H, W, 3)"] / ms["dirax JAX, fields stacked in jit"]
+    packed = ms["hand JAX, (H, W, 3)"] / ms["dirax IR, channels packed (prototype)"]
 
     def verdict(r):
         return "meets" if r >= GOAL else "misses"
 
     summary = (
-        f"dirax JAX / hand JAX (per channel) = {vs_channels:.2f} ({verdict(vs_channels)} the "
-        f"{GOAL} goal); dirax JAX / hand JAX (H, W, 3) = {vs_rgb:.2f} ({verdict(vs_rgb)} it); "
-        f"dirax JAX / hand NumPy = {vs_numpy:.1f}x. With the fields stacked inside the jit, "
-        f"dirax / hand JAX (H, W, 3) = {fixed:.2f}. (Throughput ratios of medians, NumPy "
-        "params dict as from resolve.)"
+        f"dirax JAX / hand JAX (per channel) = {vs_channels:.3f} ({verdict(vs_channels)} the "
+        f"{GOAL} goal); dirax JAX / hand JAX (H, W, 3) = {vs_rgb:.3f} ({verdict(vs_rgb)} it); "
+        f"dirax JAX / hand NumPy = {vs_numpy:.1f}x. Against hand JAX (H, W, 3), the fields "
+        f"stacked inside the jit reach {stacked:.2f} and the channel-packed prototype "
+        f"{packed:.2f}. (Throughput ratios of medians; params as the NumPy dict from resolve.)"
     )
     print()
     print(summary)

@@ -21,6 +21,7 @@ from dirax.backends import numpy_ref
 from dirax.backends.common import check_supported
 from dirax.backends.grid import Grid, plan_tile_shape
 from dirax.backends.numpy_ref import Evaluation, output_roles, warn_if_nonfinite
+from dirax.errors import check_seed
 from dirax.ir.graph import Graph
 from dirax.ir.ops import LEAF, DType, Op
 from dirax.ir.semantics import hash_uniform
@@ -81,16 +82,33 @@ def _axis_index(region_shape, origin, axis):
 
 
 def _shift(value, k: int, axis: int, offset: int):
+    """value at index i + offset along `axis`, clamped at the region's edge (by slicing, not a
+    gather, so XLA can keep it a cheap copy)."""
     dim = k - 1 - axis
     if value.ndim == 0 or value.shape[dim] == 1:
         return value
     n = value.shape[dim]
-    index = jnp.clip(jnp.arange(n) + offset, 0, n - 1)
-    return jnp.take(value, index, axis=dim)
+    if abs(offset) >= n:
+        edge = jax.lax.slice_in_dim(
+            value, n - 1 if offset > 0 else 0, n if offset > 0 else 1, axis=dim
+        )
+        return jnp.repeat(edge, n, axis=dim)
+    if offset > 0:
+        body = jax.lax.slice_in_dim(value, offset, n, axis=dim)
+        edge = jax.lax.slice_in_dim(value, n - 1, n, axis=dim)
+        return jnp.concatenate([body, jnp.repeat(edge, offset, axis=dim)], axis=dim)
+    body = jax.lax.slice_in_dim(value, 0, n + offset, axis=dim)
+    edge = jax.lax.slice_in_dim(value, 0, 1, axis=dim)
+    return jnp.concatenate([jnp.repeat(edge, -offset, axis=dim), body], axis=dim)
 
 
 def _region_values(graph: Graph, region_shape, origin, params, inputs, seed):
-    """Every output of `graph` over one region whose first sample has index `origin`."""
+    """All outputs of `graph` over one region whose first sample has index `origin`, stacked
+    into one (outputs, *region array shape) array.
+
+    One stacked result matters: XLA builds one fusion per separate output and each recomputes
+    the subexpressions the outputs share (a vec3 program would evaluate its masks three times,
+    a gradient graph its whole forward pass once per parameter)."""
     k = len(region_shape)
     values = {}
     for node in graph.nodes:
@@ -118,7 +136,8 @@ def _region_values(graph: Graph, region_shape, origin, params, inputs, seed):
             value = LOWERING[op](*[values[s.id] for s in node.src])
         values[node.id] = value
     array_shape = tuple(reversed(region_shape))
-    return [jnp.broadcast_to(values[o.id], array_shape).astype(jnp.float32) for o in graph.outputs]
+    outs = [jnp.broadcast_to(values[o.id], array_shape).astype(jnp.float32) for o in graph.outputs]
+    return jnp.stack(outs)
 
 
 def _pad_input(field, grid: Grid, before, after):
@@ -132,8 +151,9 @@ def lower(graph: Graph, shape: tuple[int, ...], tile_samples: int = DEFAULT_TILE
     """A jitted `fn(params, inputs, seed) -> (fields, sums)` for `graph` over `shape` samples.
 
     `params` maps each parameter name to an array of its components, `inputs` each INPUT name
-    to a field over the grid (array layout), `seed` is the RANDOM seed. Fields cover the grid;
-    sums add the summed outputs over the grid padded by graph.meta["sum_pad"].
+    to a field over the grid (array layout), `seed` is the RANDOM seed. `fields` is one array
+    (field outputs, *grid array shape) and `sums` one vector (the summed outputs, added up over
+    the grid padded by graph.meta["sum_pad"]); either is None when the graph has none.
     """
     check_supported(graph, SUPPORTED, "jax")
     grid = Grid(tuple(shape))
@@ -145,25 +165,23 @@ def lower(graph: Graph, shape: tuple[int, ...], tile_samples: int = DEFAULT_TILE
     k = len(shape)
     ext_tile = tuple(t + 2 * h for t, h in zip(tile, halo, strict=True))
     covered = [c * t for c, t in zip(counts, tile, strict=True)]
-
-    def crop_tile(out):
-        return out[
-            tuple(slice(h, h + t) for h, t in zip(reversed(halo), reversed(tile), strict=True))
-        ]
+    starts = np.stack(
+        np.meshgrid(*[np.arange(c) * t for c, t in zip(counts, tile, strict=True)], indexing="ij"),
+        axis=-1,
+    ).reshape(-1, k)
+    tile_inner = tuple(slice(h, h + t) for h, t in zip(reversed(halo), reversed(tile), strict=True))
+    grid_inner = tuple(
+        slice(p, p + n) for p, n in zip(reversed(pad), reversed(grid.shape), strict=True)
+    )
+    region_inner = tuple(slice(0, n) for n in reversed(region.shape))
 
     def fn(params, inputs, seed):
-        params = {k_: jnp.asarray(v, dtype=jnp.float32).reshape(-1) for k_, v in params.items()}
+        params = {name: jnp.asarray(v, dtype=jnp.float32).reshape(-1) for name, v in params.items()}
         seed = jnp.asarray(seed, dtype=jnp.uint32)
         # every input padded so that each tile's extended window lies inside it
         before = [p + h for p, h in zip(pad, halo, strict=True)]
         after = [c - n + p + h for c, n, p, h in zip(covered, grid.shape, pad, halo, strict=True)]
         padded = {name: _pad_input(v, grid, before, after) for name, v in inputs.items()}
-        starts = np.stack(
-            np.meshgrid(
-                *[np.arange(c) * t for c, t in zip(counts, tile, strict=True)], indexing="ij"
-            ),
-            axis=-1,
-        ).reshape(-1, k)
 
         def one_tile(start):
             origin = [start[a] + region.origin[a] - halo[a] for a in range(k)]
@@ -174,36 +192,38 @@ def lower(graph: Graph, shape: tuple[int, ...], tile_samples: int = DEFAULT_TILE
                 for name, v in padded.items()
             }
             outs = _region_values(graph, ext_tile, origin, params, window, seed)
-            return [crop_tile(o) for o in outs]
+            return outs[(slice(None), *tile_inner)]  # (outputs, *tile)
 
         if len(starts) == 1:
-            stacked = [o[None] for o in one_tile(jnp.asarray(starts[0], dtype=jnp.int32))]
+            stacked = one_tile(jnp.asarray(starts[0], dtype=jnp.int32))[:, None]
         else:
-            stacked = jax.lax.map(one_tile, jnp.asarray(starts, dtype=jnp.int32))
-        assembled = [_assemble(s, counts, tile) for s in stacked]
-        inner = tuple(
-            slice(p, p + n) for p, n in zip(reversed(pad), reversed(grid.shape), strict=True)
-        )
-        fields = [assembled[i][inner] for i in field_ids]
-        in_region = tuple(slice(0, n) for n in reversed(region.shape))
-        sums = [jnp.sum(assembled[i][in_region]) for i in sum_ids]
+            stacked = jnp.moveaxis(jax.lax.map(one_tile, jnp.asarray(starts, jnp.int32)), 0, 1)
+        assembled = _assemble(stacked, counts, tile)  # (outputs, *covered region)
+        fields = assembled[(np.asarray(field_ids), *grid_inner)] if field_ids else None
+        sums = None
+        if sum_ids:
+            summed = assembled[(np.asarray(sum_ids), *region_inner)]
+            sums = jnp.sum(summed, axis=tuple(range(1, k + 1)))
         return fields, sums
 
     return jax.jit(fn)
 
 
 def _assemble(stacked, counts, tile):
-    """(tiles, *tile array shape) -> one array covering every tile, tiles in row-major order."""
+    """(outputs, tiles, *tile array shape) -> (outputs, *covered region); tiles row-major."""
     k = len(counts)
+    n_out = stacked.shape[0]
+    if math.prod(counts) == 1:
+        return stacked[:, 0]
     # tiles were enumerated with axis 0 slowest; array dims hold axes in reverse order
-    blocks = stacked.reshape(*counts, *reversed(tile))
+    blocks = stacked.reshape(n_out, *counts, *reversed(tile))
     # interleave: for array dim d (axis k-1-d) put its tile count next to its tile size
-    order = []
+    order = [0]
     for d in range(k):
         axis = k - 1 - d
-        order += [axis, k + d]
-    full = jnp.transpose(blocks, order)
-    return full.reshape(*[c * t for c, t in zip(reversed(counts), reversed(tile), strict=True)])
+        order += [1 + axis, 1 + k + d]
+    covered = [c * t for c, t in zip(reversed(counts), reversed(tile), strict=True)]
+    return jnp.transpose(blocks, order).reshape(n_out, *covered)
 
 
 def evaluate(
@@ -217,9 +237,9 @@ def evaluate(
 ) -> Evaluation:
     """Run the lowered function and return NumPy arrays (same contract as numpy_ref.evaluate)."""
     fn = lower(graph, tuple(shape), tile_samples)
-    fields, sums = fn(params, inputs or {}, np.uint32(seed))
-    fields = [np.asarray(f) for f in fields]
-    sums = [np.asarray(s, dtype=np.float64) for s in sums]
+    fields, sums = fn(params, inputs or {}, np.uint32(check_seed(seed)))
+    fields = list(np.asarray(fields)) if fields is not None else []
+    sums = list(np.asarray(sums, dtype=np.float64)) if sums is not None else []
     if check and not all(np.isfinite(a).all() for a in [*fields, *sums]):
         # locate the node with the reference interpreter; it raises NonFiniteError
         numpy_ref.evaluate(graph, shape, params, inputs, seed, np.float32, check=True)
