@@ -210,6 +210,63 @@ def cmd_render(args, out) -> int:
     return 0
 
 
+def signed_to_image(values: np.ndarray):
+    """A signed map -> RGB: red where positive, blue where negative, black at zero; full
+    intensity at the 99th percentile of the nonzero magnitudes (returned as the scale)."""
+    from PIL import Image
+
+    values = np.nan_to_num(np.asarray(values, dtype=np.float64))
+    magnitude = np.abs(values)
+    nonzero = magnitude[magnitude > 0]
+    scale = float(np.percentile(nonzero, 99)) if nonzero.size else 1.0
+    level = np.clip(magnitude / scale, 0.0, 1.0)
+    rgb = np.zeros((*values.shape, 3))
+    rgb[..., 0] = np.where(values > 0, level, 0.0)
+    rgb[..., 2] = np.where(values < 0, level, 0.0)
+    return Image.fromarray(np.round(rgb * 255).astype(np.uint8), mode="RGB"), scale
+
+
+def cmd_grad_map(args, out) -> int:
+    program = load_program(args.shader)
+    if len(program.axes) != 2:
+        raise DiraxError(
+            f"grad-map draws images over two axes; {program.name!r} has {program.axes}"
+        )
+    width, height = parse_size(args.size) if args.size else default_size(program)
+    params = read_params(args.params) if args.params else {}
+    path = _output_path(args.output or f"{program.name}_d{args.param}.png", program)
+    gmap = program.gradient_map(
+        params,
+        args.param,
+        width,
+        height,
+        method=args.method,
+        backend=args.backend,
+        step=args.step,
+    )
+    spec = next(p for p in program.params if p.name == args.param)
+    if spec.is_vector:
+        if not 0 <= args.component < spec.size:
+            raise DiraxError(
+                f"--component: {args.param!r} has components 0..{spec.size - 1}, "
+                f"got {args.component}"
+            )
+        gmap = gmap[..., args.component]
+    if program.output_size:
+        gmap = gmap.sum(axis=-1)  # d (sum of channels) / d param, per pixel
+    picture, scale = signed_to_image(gmap)
+    try:
+        picture.save(path, format="PNG")
+    except OSError as error:
+        raise DiraxError(f"cannot write {str(path)!r}: {error}") from None
+    print(
+        f"wrote {path} (d pixel / d {args.param} by {args.method}, {width}x{height}; "
+        f"sum over pixels {gmap.sum():.6g}; red +, blue -, full colour at |v| = {scale:.3g})",
+        file=out,
+    )
+    return 0
+
+
 # --- argument parsing --------------------------------------------------------------------------
 
 SPEC_HELP = "a built-in name (see `dirax list`), path/to/file.py, or path/to/file.py:NAME"
@@ -270,6 +327,32 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p_render.add_argument("--seed", type=int, default=0, help="seed of dx.random (default: 0)")
     p_render.set_defaults(run=cmd_render)
+
+    p_grad = sub.add_parser(
+        "grad-map",
+        help="write a red/blue image of d pixel / d parameter",
+        description="Per pixel, the derivative of the pixel (summed over channels) with respect "
+        "to one parameter, as a signed image: red positive, blue negative, black zero. With "
+        "--method adelta the jumps are seen (edges light up); with ad they are not.",
+    )
+    p_grad.add_argument("shader", metavar="SHADER", help=SPEC_HELP)
+    p_grad.add_argument("--param", required=True, help="the parameter to differentiate by")
+    p_grad.add_argument(
+        "--component", type=int, default=0, help="component of a vector parameter (default 0)"
+    )
+    p_grad.add_argument(
+        "--method", choices=("adelta", "ad", "fd"), default="adelta", help="default: adelta"
+    )
+    p_grad.add_argument("--step", type=float, default=1e-3, help="FD step (default 1e-3)")
+    p_grad.add_argument("--params", metavar="FILE.json", help="JSON object of parameter values")
+    p_grad.add_argument("--size", metavar="WxH", help="image size (default: the program's own)")
+    p_grad.add_argument(
+        "-o", "--output", metavar="OUT.png", help="output file (default: NAME_dPARAM.png)"
+    )
+    p_grad.add_argument(
+        "--backend", choices=("jax", "numpy"), default="jax", help="backend (default: jax)"
+    )
+    p_grad.set_defaults(run=cmd_grad_map)
     return parser
 
 

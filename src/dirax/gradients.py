@@ -8,6 +8,8 @@ compared on the same program.
 
 from __future__ import annotations
 
+import difflib
+
 import numpy as np
 
 from dirax.backends import get_backend
@@ -54,10 +56,17 @@ def adelta_vjp(program, params, cotangent, backend="jax", seed=0, dtype=None):
     return _transform_vjp("adelta", program, params, cotangent, backend, seed, dtype)
 
 
+def check_step(step, what: str = "finite-difference") -> float:
+    if isinstance(step, bool) or not (isinstance(step, int | float) and np.isfinite(step)):
+        raise GradientError(f"the {what} step must be a positive number, got {step!r}")
+    if step <= 0:
+        raise GradientError(f"the {what} step must be a positive number, got {step!r}")
+    return float(step)
+
+
 def fd_vjp(program, params, cotangent, backend="jax", seed=0, step=1e-3):
     """Central differences <c, f(p + h e_i) - f(p - h e_i)> / 2h per parameter component."""
-    if not (isinstance(step, int | float) and step > 0 and np.isfinite(step)):
-        raise GradientError(f"the finite-difference step must be a positive number, got {step!r}")
+    step = check_step(step)
     shape, _ = cotangent_fields(program, cotangent)
     cot = np.asarray(cotangent, dtype=np.float64)
     base = resolve(program.params, params, program.name)
@@ -85,8 +94,7 @@ def fd_vjp(program, params, cotangent, backend="jax", seed=0, step=1e-3):
 def spsa_vjp(program, params, cotangent, backend="jax", seed=0, step=1e-3, samples=1):
     """Simultaneous perturbation: mean over `samples` Rademacher directions D of
     (L(p + h D) - L(p - h D)) / 2h * D with L = <cotangent, output>; 2 renders per sample."""
-    if not (isinstance(step, int | float) and step > 0 and np.isfinite(step)):
-        raise GradientError(f"the SPSA step must be a positive number, got {step!r}")
+    step = check_step(step, "SPSA")
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
         raise GradientError(f"SPSA needs samples >= 1, got {samples!r}")
     shape, _ = cotangent_fields(program, cotangent)
@@ -134,14 +142,18 @@ def gradient_map(program, params, name, shape, method="adelta", backend="jax", s
     """
     spec = next((p for p in program.params if p.name == name), None)
     if spec is None:
-        known = ", ".join(p.name for p in program.params)
-        raise GradientError(f"program {program.name!r} has no parameter {name!r}; it has: {known}")
+        known = [p.name for p in program.params]
+        close = difflib.get_close_matches(str(name), known, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise GradientError(
+            f"program {program.name!r} has no parameter {name!r}{hint}; it has: {', '.join(known)}"
+        )
     values = resolve(program.params, params, program.name)
     seed = check_seed(seed)
     channels = max(program.output_size, 1)
     grid_array = tuple(reversed(shape))
     if method == "fd":
-        return _fd_map(program, values, spec, shape, backend, seed, step)
+        return _fd_map(program, values, spec, shape, backend, seed, check_step(step))
     if method not in TRANSFORM_METHODS:
         raise GradientError(f"gradient_map supports {', '.join(TRANSFORM_METHODS)} and fd")
     graph = compile_graph(program, method)
