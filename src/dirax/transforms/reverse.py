@@ -36,6 +36,9 @@ class SweepContext:
     def of(self, node: Node) -> Node:
         return self.new[node.id]
 
+    def before(self, node: Node) -> None:
+        """Called for every node as the sweep reaches it, before its adjoint is read."""
+
     def contribute(self, node: Node, adj: Node) -> None:
         """Add `adj` to the adjoint of `node`, which must come before the current node."""
         self.extra[node.id] = self.add(self.extra[node.id], adj) if node.id in self.extra else adj
@@ -75,6 +78,7 @@ def sweep(
     adjoint: dict[int, Node] = dict(seeds)
     found: dict[tuple[str, int], Node] = {}
     for node in reversed(graph.nodes):
+        ctx.before(node)
         adj = adjoint.get(node.id)
         routed = ctx.extra.pop(node.id, None)
         if routed is not None:

@@ -44,7 +44,14 @@ class AdeltaContext(SweepContext):
     offset: int = 1
     product_rule: str = "symmetric"  # or "biased" (Eq. 2.12 for every product)
     flips: dict[int, Flip] = field(default_factory=dict)
+    jumps: dict[int, Node] = field(default_factory=dict)  # condition id -> sum of select jumps
     _nb: dict[int, Node] = field(default_factory=dict)
+
+    def before(self, node: Node) -> None:
+        # every select using this condition has been visited: route their summed jump
+        jump = self.jumps.pop(node.id, None)
+        if jump is not None:
+            route_jump(self, node, jump)
 
     def nb(self, node: Node) -> Node:
         """The forward value of `node` at the neighbouring sample."""
@@ -129,6 +136,8 @@ def nnf_clauses(cond: Node) -> list[tuple[Node, float]]:
 # select(c, l, r) = r + (l - r) H(g):
 #   l̄ += f̄ [c_c],  r̄ += f̄ [not c_c],  and where c flips between the kernel ends,
 #   ḡ_k += f̄ (l_n - r_n) / |g_k,n - g_k,c| for the first clause k that flipped (Eq. 2.11, §2.5.2.2)
+# The jumps f̄ (l_n - r_n) of every select sharing a condition (the channels of a colour, a
+# depth buffer) are summed first and divided once, when the sweep reaches the condition.
 def _select(ctx: AdeltaContext, node: Node, adj: Node):
     cond, left, right = node.src
     c_now = ctx.of(cond)
@@ -137,8 +146,17 @@ def _select(ctx: AdeltaContext, node: Node, adj: Node):
     if node.dtype is not DType.FLOAT or not (ctx.varies(cond) and ctx.dep.params[cond.id]):
         return grads  # no jump can be sampled along the grid
     jump = ctx.mul(adj, ctx.sub(ctx.nb(left), ctx.nb(right)))
-    visible = ctx.b.node(Op.NE, ctx.of(node), ctx.nb(node))  # hidden edges do not count
+    ctx.jumps[cond.id] = ctx.add(ctx.jumps[cond.id], jump) if cond.id in ctx.jumps else jump
+    return grads
+
+
+def route_jump(ctx: AdeltaContext, cond: Node, jump: Node) -> None:
+    """Send the summed jump of a condition to the first of its clauses that flipped."""
+    c_now = ctx.of(cond)
     remaining = ctx.xor(c_now, ctx.nb(cond))  # only when the whole condition flips
+    # a flip counts (nullification, axis choice) only where the condition flips and the jump
+    # reaches the output: edges hidden behind other objects have a zero jump
+    visible = ctx.b.node(Op.AND, remaining, ctx.b.node(Op.NE, jump, ctx.const(0.0)))
     for clause, polarity in nnf_clauses(cond):
         a, b = comparison_g(ctx, clause)
         size = ctx.absdiff(ctx.sub(ctx.nb(a), ctx.nb(b)), ctx.sub(ctx.of(a), ctx.of(b)))
@@ -151,7 +169,6 @@ def _select(ctx: AdeltaContext, node: Node, adj: Node):
         if not (ctx.disc(a) or ctx.disc(b)):  # only H of continuous g count (§2.5)
             record = ctx.flips.setdefault(clause.id, Flip(flipped, size))
             record.visible.append(visible)
-    return grads
 
 
 # H(g) with g = a - b: the adjoint of g flows on as ā += ḡ, b̄ -= ḡ
