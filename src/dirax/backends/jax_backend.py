@@ -24,51 +24,13 @@ from dirax.backends.numpy_ref import Evaluation, output_roles, warn_if_nonfinite
 from dirax.errors import check_seed
 from dirax.ir.graph import Graph
 from dirax.ir.ops import LEAF, DType, Op
-from dirax.ir.semantics import hash_uniform
+from dirax.ir.semantics import hash_uniform, pointwise_table
 
 DEFAULT_TILE_SAMPLES = 2**20
 
 
-def _fract(x):
-    return x - jnp.floor(x)
-
-
-def _mod(a, b):
-    return a - b * jnp.floor(a / b)
-
-
-LOWERING = {
-    Op.NEG: jnp.negative,
-    Op.ADD: jnp.add,
-    Op.SUB: jnp.subtract,
-    Op.MUL: jnp.multiply,
-    Op.DIV: jnp.divide,
-    Op.POW: jnp.power,
-    Op.SQRT: jnp.sqrt,
-    Op.EXP: jnp.exp,
-    Op.LOG: jnp.log,
-    Op.SIN: jnp.sin,
-    Op.COS: jnp.cos,
-    Op.TAN: jnp.tan,
-    Op.ATAN2: jnp.arctan2,
-    Op.MIN: jnp.minimum,
-    Op.MAX: jnp.maximum,
-    Op.ABS: jnp.abs,
-    Op.LT: jnp.less,
-    Op.LE: jnp.less_equal,
-    Op.GT: jnp.greater,
-    Op.GE: jnp.greater_equal,
-    Op.EQ: jnp.equal,
-    Op.NE: jnp.not_equal,
-    Op.AND: jnp.logical_and,
-    Op.OR: jnp.logical_or,
-    Op.NOT: jnp.logical_not,
-    Op.SELECT: jnp.where,
-    Op.FLOOR: jnp.floor,
-    Op.FRACT: _fract,
-    Op.MOD: _mod,
-    Op.SIGN: jnp.sign,
-}
+# The lowering table: the semantics table's own definitions, over jax.numpy.
+LOWERING = pointwise_table(jnp)
 # Lowered by `_region_values` itself because they need the grid.
 GRID_OPS = LEAF | frozenset({Op.NEIGHBOR})
 SUPPORTED = frozenset(LOWERING) | GRID_OPS

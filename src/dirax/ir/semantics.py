@@ -13,47 +13,52 @@ import numpy as np
 from dirax.ir.ops import LEAF, Op
 
 
-def _fract(x):
-    return x - np.floor(x)
+def pointwise_table(xp) -> dict:
+    """op -> function over arrays of the array module `xp` (numpy, or jax.numpy for the JAX
+    backend: the same definitions, so the two cannot drift apart)."""
+
+    def fract(x):
+        return x - xp.floor(x)
+
+    def mod(a, b):
+        # GLSL's mod: the result has the sign of b.
+        return a - b * xp.floor(a / b)
+
+    return {
+        Op.NEG: xp.negative,
+        Op.ADD: xp.add,
+        Op.SUB: xp.subtract,
+        Op.MUL: xp.multiply,
+        Op.DIV: xp.divide,
+        Op.POW: xp.power,
+        Op.SQRT: xp.sqrt,
+        Op.EXP: xp.exp,
+        Op.LOG: xp.log,
+        Op.SIN: xp.sin,
+        Op.COS: xp.cos,
+        Op.TAN: xp.tan,
+        Op.ATAN2: xp.arctan2,
+        Op.MIN: xp.minimum,
+        Op.MAX: xp.maximum,
+        Op.ABS: xp.abs,
+        Op.LT: xp.less,
+        Op.LE: xp.less_equal,
+        Op.GT: xp.greater,
+        Op.GE: xp.greater_equal,
+        Op.EQ: xp.equal,
+        Op.NE: xp.not_equal,
+        Op.AND: xp.logical_and,
+        Op.OR: xp.logical_or,
+        Op.NOT: xp.logical_not,
+        Op.SELECT: xp.where,
+        Op.FLOOR: xp.floor,
+        Op.FRACT: fract,
+        Op.MOD: mod,
+        Op.SIGN: xp.sign,
+    }
 
 
-def _mod(a, b):
-    # GLSL's mod: the result has the sign of b.
-    return a - b * np.floor(a / b)
-
-
-SEMANTICS = {
-    Op.NEG: np.negative,
-    Op.ADD: np.add,
-    Op.SUB: np.subtract,
-    Op.MUL: np.multiply,
-    Op.DIV: np.divide,
-    Op.POW: np.power,
-    Op.SQRT: np.sqrt,
-    Op.EXP: np.exp,
-    Op.LOG: np.log,
-    Op.SIN: np.sin,
-    Op.COS: np.cos,
-    Op.TAN: np.tan,
-    Op.ATAN2: np.arctan2,
-    Op.MIN: np.minimum,
-    Op.MAX: np.maximum,
-    Op.ABS: np.abs,
-    Op.LT: np.less,
-    Op.LE: np.less_equal,
-    Op.GT: np.greater,
-    Op.GE: np.greater_equal,
-    Op.EQ: np.equal,
-    Op.NE: np.not_equal,
-    Op.AND: np.logical_and,
-    Op.OR: np.logical_or,
-    Op.NOT: np.logical_not,
-    Op.SELECT: np.where,
-    Op.FLOOR: np.floor,
-    Op.FRACT: _fract,
-    Op.MOD: _mod,
-    Op.SIGN: np.sign,
-}
+SEMANTICS = pointwise_table(np)
 
 # Ops the pointwise table does not cover, on purpose: they need the grid.
 NEEDS_GRID = LEAF | frozenset({Op.NEIGHBOR})
