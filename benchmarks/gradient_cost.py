@@ -145,15 +145,26 @@ def reset_peak() -> bool:
         return False
 
 
-def compile_one(fn, args) -> tuple[object, float, float | None]:
-    """(compiled, seconds, peak RSS above the RSS before, MB) of one AOT compile."""
+def compile_one(fn, args) -> tuple[object, float, float | None, int]:
+    """(compiled, seconds, peak RSS above the RSS before in MB, HLO instructions before XLA's
+    optimisation) of one AOT lowering + compile."""
     before, _ = rss_mb()
     can_reset = reset_peak()
     t0 = time.perf_counter()
-    compiled = fn.lower(*args).compile()
+    lowered = fn.lower(*args)
+    compiled = lowered.compile()
     seconds = time.perf_counter() - t0
     _, peak = rss_mb()
-    return compiled, seconds, (peak - before) if can_reset else None
+    return compiled, seconds, (peak - before) if can_reset else None, instructions(lowered)
+
+
+INSTRUCTION = re.compile(r"= \S+ [a-z][a-z\-]*\(")
+
+
+def instructions(stage) -> int:
+    """HLO instructions (all computations) in a lowered or compiled stage's text."""
+    text = stage.as_text("hlo") if hasattr(stage, "compile") else stage.as_text()
+    return len(INSTRUCTION.findall(text))
 
 
 def fusions(compiled) -> int:
@@ -267,9 +278,14 @@ def measure(args, size, machine, scratch: Path, slow_repeats, fast_repeats) -> i
     for label, prog, kind in plan:
         fn, fargs = variant(kind, prog, size)
         print(f"compiling {label} ...", flush=True)
-        exe, seconds, peak = compile_one(fn, fargs)
+        exe, seconds, peak, hlo_before = compile_one(fn, fargs)
         compiled[label] = (exe, fargs)
-        compile_rows[label] = {"seconds": seconds, "peak_mb": peak, "fusions": fusions(exe)}
+        compile_rows[label] = {
+            "seconds": seconds,
+            "peak_mb": peak,
+            "fusions": fusions(exe),
+            "hlo": (hlo_before, instructions(exe)),
+        }
         print(f"  {seconds:.1f} s, compile RSS peak +{peak or 0:.0f} MB", flush=True)
         outs[label] = jax.block_until_ready(exe(*fargs))
         if prog is rings and kind in MEMORY_KINDS and not args.no_memory:
@@ -352,7 +368,8 @@ def measure(args, size, machine, scratch: Path, slow_repeats, fast_repeats) -> i
             print("  ", memory[kind], flush=True)
 
     w, h = size
-    headers = ["variant", "ms median", "ms min", "repeats", "÷ forward", "compile s", "fusions"]
+    headers = ["variant", "ms median", "ms min", "repeats", "÷ forward", "lower + compile s"]
+    headers += ["fusions"]
     rows = []
     for label, _, _ in cases:
         comp = compile_rows.get(label)
@@ -408,8 +425,8 @@ def measure(args, size, machine, scratch: Path, slow_repeats, fast_repeats) -> i
         ],
     ]
     ratio_headers = ["ratio (of medians)", "value", "goal / reference", "met"]
-    compile_headers = ["compiled", "graph nodes", "XLA compile s", "compile RSS peak above (MB)"]
-    compile_headers += ["serialised executable (MB)"]
+    compile_headers = ["compiled", "graph nodes", "lower + compile s", "RSS peak above (MB)"]
+    compile_headers += ["HLO instructions: lowered → optimised", "serialised executable (MB)"]
     compile_table = []
     for label, _, kind in plan:
         c = compile_rows[label]
@@ -419,7 +436,8 @@ def measure(args, size, machine, scratch: Path, slow_repeats, fast_repeats) -> i
             count = nodes.get(kind, nodes["forward"])
         peak = f"{c['peak_mb']:.0f}" if c["peak_mb"] is not None else "n/a"
         exe_mb = f"{c['exe_mb']:.1f}" if "exe_mb" in c else ""
-        compile_table.append([label, count, f"{c['seconds']:.2f}", peak, exe_mb])
+        hlo = f"{c['hlo'][0]:,} → {c['hlo'][1]:,}"
+        compile_table.append([label, count, f"{c['seconds']:.2f}", peak, hlo, exe_mb])
     mem_headers = ["one call, own subprocess", "RSS before (MB)", "peak (MB)", "peak − before"]
     mem_headers += ["outputs (MB)", "call s", "executable load s"]
     mem_rows = []
@@ -455,8 +473,10 @@ def measure(args, size, machine, scratch: Path, slow_repeats, fast_repeats) -> i
         f"Aδ vjp / jax.grad = {ratio_jax:.1f} "
         f"({'meets' if ratio_jax <= GOAL_JAX else 'misses'} the <= {GOAL_JAX:g} goal); "
         f"FD ({2 * n} renders) / Aδ vjp = {med[fd_label] / med['Aδ vjp']:.2f}. "
-        f"XLA compile: forward {compile_rows['forward']['seconds']:.1f} s, Aδ vjp "
-        f"{compile_rows['Aδ vjp']['seconds']:.1f} s."
+        f"Lower + XLA compile: forward {compile_rows['forward']['seconds']:.1f} s, Aδ vjp "
+        f"{compile_rows['Aδ vjp']['seconds']:.1f} s (HLO instructions "
+        f"{compile_rows['Aδ vjp']['hlo'][0]:,} lowered, {compile_rows['Aδ vjp']['hlo'][1]:,} "
+        "after XLA's optimisation)."
     )
     summary += (
         f" The NumPy reference backend runs the same Aδ graph in "

@@ -156,15 +156,15 @@ def estimate_rhs(seg: Segment, samples: int, seed: int, progress: bool):
 class _GradientFields:
     """Batched per-pixel gradient densities of a gradient graph (all channels' cotangent = 1)."""
 
-    def __init__(self, seg: Segment, graph: Graph):
-        n = seg.center.size
+    def __init__(self, seg: Segment, graph: Graph, densities: bool = True):
+        n = seg.center.size if densities else 0
         self.seg, self.n = seg, n
         self.graph = graph
         ones = {name: jnp.ones(tuple(reversed(seg.shape)), jnp.float32) for name in graph.inputs}
 
         def one(flat, offset):
             fields, _ = jax_backend.lower(graph, seg.shape)(seg._params(flat, offset), ones, 0)
-            return jnp.stack(fields[:n]), fields[-1]  # param densities, last output
+            return fields[:n], fields[-1]  # param densities, last output
 
         self._fn = jax.jit(jax.vmap(one))
 
@@ -173,9 +173,16 @@ class _GradientFields:
         return np.asarray(dens, dtype=np.float64), np.asarray(last)
 
 
-def _transform_fields(seg: Segment, name: str, build) -> _GradientFields:
-    graph = _cached(seg.program, f"metric:{name}", lambda: field_outputs(build(seg.graph)))
-    return _GradientFields(seg, graph)
+def _transform_fields(seg: Segment, name: str, build, last_only=False) -> _GradientFields:
+    """Batched fields of a gradient graph; `last_only` keeps just its last output (so XLA
+    compiles none of the parameter densities when only, say, the axis choice is wanted)."""
+
+    def fields():
+        graph = build(seg.graph)
+        return field_outputs(graph, [len(graph.outputs) - 1] if last_only else None)
+
+    graph = _cached(seg.program, f"metric:{name}", fields)
+    return _GradientFields(seg, graph, densities=not last_only)
 
 
 def lhs_ad(seg: Segment, samples: int, seed: int, progress: bool) -> np.ndarray:
@@ -197,7 +204,10 @@ def lhs_adelta(seg: Segment, samples: int, seed: int, progress: bool) -> np.ndar
         return lhs_ad(seg, samples, seed, progress)
     m = seg.m
     choose = _transform_fields(
-        seg, "adelta", lambda g: adelta_transform(g, AdeltaOptions(emit_axis_choice=True))
+        seg,
+        "adelta_axis",
+        lambda g: adelta_transform(g, AdeltaOptions(emit_axis_choice=True)),
+        last_only=True,
     )
     per_axis = [
         _transform_fields(
