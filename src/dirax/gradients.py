@@ -1,9 +1,9 @@
 """Gradient methods behind one interface: `vjp(program, params, cotangent, method=...)`.
 
-"ad" runs the classic reverse-mode gradient graph (transforms.ad) on a backend; "fd" is
-central finite differences of the forward render (`step=`, in parameter units), O(n) renders
-for n parameter components. Later methods (Aδ, SPSA) register here too, so every method can be
-compared on the same program.
+"ad" and "adelta" run a gradient graph (transforms.ad, transforms.adelta) on a backend: one
+evaluation whatever the number of parameters. "fd" (central differences, `step=` in parameter
+units: 2n renders) and "spsa" (`step=`, `samples=`: 2 renders per sample) perturb the forward
+render. All return the same dict, so every method can be compared on the same program.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from dirax.transforms.reverse import field_outputs
 
 def cotangent_fields(program, cotangent) -> tuple[tuple[int, ...], dict[str, np.ndarray]]:
     """Grid shape (axis order) and the cotangent split into one field per output channel."""
-    cot = np.asarray(cotangent, dtype=np.float32)
+    cot = np.asarray(cotangent, dtype=np.float64)  # the backend casts to its own dtype
     shape = program.grid_shape_of(cot)
     channels = [cot] if program.output_size == 0 else [cot[..., c] for c in range(cot.shape[-1])]
     return shape, {f"cot:{i}": c for i, c in enumerate(channels)}
@@ -57,11 +57,17 @@ def adelta_vjp(program, params, cotangent, backend="jax", seed=0, dtype=None):
 
 
 def check_step(step, what: str = "finite-difference") -> float:
-    if isinstance(step, bool) or not (isinstance(step, int | float) and np.isfinite(step)):
-        raise GradientError(f"the {what} step must be a positive number, got {step!r}")
-    if step <= 0:
+    number = isinstance(step, int | float) and not isinstance(step, bool)
+    if not (number and np.isfinite(step) and step > 0):
         raise GradientError(f"the {what} step must be a positive number, got {step!r}")
     return float(step)
+
+
+def _render(module, graph, program, shape, values, seed) -> np.ndarray:
+    """The forward image as float64, (..., C) for vector programs."""
+    fields = module.evaluate(graph, shape, values, seed=seed).fields
+    image = np.stack(fields, axis=-1) if program.output_size else fields[0]
+    return image.astype(np.float64)
 
 
 def fd_vjp(program, params, cotangent, backend="jax", seed=0, step=1e-3):
@@ -72,11 +78,6 @@ def fd_vjp(program, params, cotangent, backend="jax", seed=0, step=1e-3):
     base = resolve(program.params, params, program.name)
     graph = compile_graph(program)
     module = get_backend(backend)
-
-    def render(values):
-        fields = module.evaluate(graph, shape, values, seed=seed).fields
-        return np.stack(fields, axis=-1) if program.output_size else fields[0]
-
     out = {}
     for spec in program.params:
         grads = np.zeros(spec.size)
@@ -85,7 +86,7 @@ def fd_vjp(program, params, cotangent, backend="jax", seed=0, step=1e-3):
             for sign in (1.0, -1.0):
                 moved = {k: v.copy() for k, v in base.items()}
                 moved[spec.name][i] += sign * step
-                renders.append(render(moved).astype(np.float64))
+                renders.append(_render(module, graph, program, shape, moved, seed))
             grads[i] = np.sum(cot * (renders[0] - renders[1])) / (2 * step)
         out[spec.name] = grads if spec.is_vector else grads.reshape(())
     return out
@@ -109,8 +110,7 @@ def spsa_vjp(program, params, cotangent, backend="jax", seed=0, step=1e-3, sampl
         losses = []
         for sign in (1.0, -1.0):
             moved = {k: v + sign * step * direction[k] for k, v in base.items()}
-            fields = module.evaluate(graph, shape, moved, seed=seed).fields
-            image = np.stack(fields, axis=-1) if program.output_size else fields[0]
+            image = _render(module, graph, program, shape, moved, seed)
             losses.append(float(np.sum(cot * image)))
         slope = (losses[0] - losses[1]) / (2 * step)
         for k in total:
@@ -178,8 +178,8 @@ def _fd_map(program, values, spec, shape, backend, seed, step):
         for sign in (1.0, -1.0):
             moved = {k: v.copy() for k, v in values.items()}
             moved[spec.name][i] += sign * step
-            fields = module.evaluate(graph, shape, moved, seed=seed).fields
-            renders.append(np.stack(fields, axis=-1).astype(np.float64))
+            image = _render(module, graph, program, shape, moved, seed)
+            renders.append(image if program.output_size else image[..., None])
         maps.append((renders[0] - renders[1]) / (2 * step))
     return _squeeze_map(program, spec, np.stack(maps, axis=-1))
 
