@@ -22,14 +22,14 @@ import math
 from types import SimpleNamespace
 
 from dirax.analysis import dirac_params
-from dirax.dsl.functions import random
+from dirax.dsl.functions import RESERVED_STREAMS, random
 from dirax.dsl.params import param
 from dirax.dsl.values import Vec
 from dirax.errors import ParamError
 from dirax.program import Program
 
 SCALE_SUFFIX = "__scale"
-FIRST_STREAM = 2**20  # random streams of the jitter, clear of the program's own
+FIRST_STREAM = RESERVED_STREAMS  # random streams of the jitter, clear of the program's own
 
 
 def _span(lo: float, hi: float) -> float:

@@ -187,15 +187,12 @@ def random(stream: int | None = None):
         trace.next_stream += 1
     elif not isinstance(stream, int) or stream < 0:
         raise trace_error(f"random streams are integers >= 0, got {stream!r}")
-    else:
-        trace.next_stream = (
-            builtins_max(trace.next_stream, stream + 1) if stream < 2**20 else (trace.next_stream)
-        )
+    elif stream < RESERVED_STREAMS and stream >= trace.next_stream:
+        trace.next_stream = stream + 1  # later automatic streams never reuse this one
     return Expr(trace.builder.leaf(Op.RANDOM, stream, loc=user_location()), trace)
 
 
-def builtins_max(a: int, b: int) -> int:
-    return a if a >= b else b
+RESERVED_STREAMS = 2**20  # streams from here up belong to dirax's random variables
 
 
 __all__ = [

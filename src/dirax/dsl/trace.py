@@ -11,11 +11,11 @@ import contextvars
 import linecache
 import os
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from dirax.errors import TraceError
 from dirax.ir.graph import ParamSpec
-from dirax.ir.node import GraphBuilder, Node, SourceLoc
+from dirax.ir.node import GraphBuilder, SourceLoc
 
 _DSL_DIR = os.path.dirname(os.path.abspath(__file__))
 _ACTIVE: contextvars.ContextVar[Trace | None] = contextvars.ContextVar("dirax_trace", default=None)
@@ -29,7 +29,6 @@ class Trace:
     axes: tuple[str, ...]
     params: dict[str, ParamSpec]
     next_stream: int = 0
-    param_nodes: dict[tuple[str, int], Node] = field(default_factory=dict)
 
     def __enter__(self) -> Trace:
         self._token = _ACTIVE.set(self)
