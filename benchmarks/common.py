@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import platform
 import re
+import resource
 import statistics
 import time
 from collections.abc import Callable, Sequence
@@ -114,3 +115,12 @@ def update_section(name: str, body: str, path: Path = RESULTS) -> None:
         text = text.rstrip() + ("\n\n" if text else "") + block + "\n"
     path.write_text(text)
     print(f"updated section {name!r} in {path}")
+
+
+def cap_address_space(gigabytes: float) -> None:
+    """Limit this process's address space, so a runaway XLA compile fails instead of swapping.
+
+    Called by a child process on itself (setting it from the parent with preexec_fn is unsafe
+    once JAX has started threads)."""
+    cap = int(gigabytes * 2**30)
+    resource.setrlimit(resource.RLIMIT_AS, (cap, cap))

@@ -178,8 +178,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     grid = tuple(args.grid)
     if args.child:
-        cap = int(args.mem_gb * 2**30)  # the child caps itself (no preexec_fn after JAX threads)
-        resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
+        common.cap_address_space(args.mem_gb)
         print(json.dumps(child(args.child, args.rings, grid)))
         return 0
     if args.quick:

@@ -40,7 +40,6 @@ import argparse
 import json
 import pickle
 import re
-import resource
 import shutil
 import subprocess
 import sys
@@ -235,8 +234,7 @@ def main(argv=None) -> int:
     parser.add_argument("--child", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.child:
-        cap = int(args.mem_gb * 2**30)
-        resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
+        common.cap_address_space(args.mem_gb)
         print(json.dumps(child(args.child)))
         return 0
     if args.quick:

@@ -8,7 +8,7 @@ plain numbers they compute the value directly.
 from __future__ import annotations
 
 from dirax.dsl.trace import active_trace, trace_error, user_location
-from dirax.dsl.values import Expr, Vec, as_node, binary, is_number, power, trace_of, unary, zip_vec
+from dirax.dsl.values import Expr, Vec, as_node, binary, is_number, power, unary, zip_vec
 from dirax.ir.ops import DType, Op
 
 
@@ -221,7 +221,6 @@ __all__ = [
     "sqrt",
     "step",
     "tan",
-    "trace_of",
     "vec2",
     "vec3",
     "vec4",
