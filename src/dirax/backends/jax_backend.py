@@ -1,7 +1,11 @@
 """The JAX backend: lowers a graph to one jitted function per (graph, grid size).
 
 A lowering table maps each op to a `jax.numpy` call; the graph is walked once at trace time,
-so XLA sees a flat elementwise program and fuses it. Large grids are cut into fixed-size tiles
+so XLA sees a flat elementwise program and fuses it. XLA fuses a value into every consumer
+that reads it, recomputing it in each; on a gradient graph, where thousands of values are read
+many times, that duplication grows the program ~30x (80 s compiles, 20x slower calls). So each
+value that is shared and costly to recompute is materialized behind a fusion barrier
+(`_barrier`). Large grids are cut into fixed-size tiles
 mapped with `lax.map`, so memory stays bounded; each tile carries a halo as wide as the
 graph's stencil radius, so neighbour reads stay exact. Parameters are ordinary inputs of the
 jitted function, so `jax.vmap` over a batch of parameter dicts works.
@@ -27,6 +31,10 @@ from dirax.ir.ops import LEAF, DType, Op
 from dirax.ir.semantics import hash_uniform, pointwise_table
 
 DEFAULT_TILE_SAMPLES = 2**20
+# A value read by several nodes is materialized once its unmaterialized cone holds this many
+# ops: below, recomputing it in registers beats a round trip through memory (measured on the
+# 10-ring program: 8-16 keeps the forward render at full speed and its Aδ graph fast).
+BARRIER_COST = 12
 
 
 # The lowering table: the semantics table's own definitions, over jax.numpy.
@@ -64,15 +72,48 @@ def _shift(value, k: int, axis: int, offset: int):
     return jnp.concatenate([jnp.repeat(edge, -offset, axis=dim), body], axis=dim)
 
 
-def _region_values(graph: Graph, region_shape, origin, params, inputs, seed):
-    """All outputs of `graph` over one region whose first sample has index `origin`, stacked
-    into one (outputs, *region array shape) array.
+def _never():
+    """A false predicate XLA cannot fold (a draw in [0, 1) compared with -1) and that `vmap`
+    never batches (it reads no input), so a `lax.cond` on it stays a real conditional."""
+    return jax.lax.rng_uniform(jnp.float32(0.0), jnp.float32(1.0), ()) < -1.0
 
-    One stacked result matters: XLA builds one fusion per separate output and each recomputes
-    the subexpressions the outputs share (a vec3 program would evaluate its masks three times,
-    a gradient graph its whole forward pass once per parameter)."""
+
+def _barrier(value, never):
+    """`value`, materialized: XLA does not fuse across a conditional's boundary, so consumers
+    read the buffer instead of each recomputing the value. Both branches have value's type;
+    the first never runs."""
+    return jax.lax.cond(never, jnp.zeros_like, lambda v: v, value)
+
+
+@lru_cache(maxsize=64)
+def barrier_nodes(graph: Graph) -> frozenset[int]:
+    """Ids of the nodes to materialize: read more than once and costing at least
+    BARRIER_COST ops to recompute from the nearest materialized values (leaves are free)."""
+    uses: dict[int, int] = {}
+    for node in graph.nodes:
+        for s in node.src:
+            uses[s.id] = uses.get(s.id, 0) + 1
+    cost: dict[int, int] = {}
+    chosen = set()
+    for node in graph.nodes:
+        if node.op in LEAF:
+            cost[node.id] = 0
+            continue
+        c = 1 + sum(cost[s.id] for s in node.src)
+        if uses.get(node.id, 0) > 1 and c >= BARRIER_COST:
+            chosen.add(node.id)
+            c = 0
+        cost[node.id] = c
+    return frozenset(chosen)
+
+
+def _region_values(graph: Graph, region_shape, origin, params, inputs, seed):
+    """All outputs of `graph` over one region whose first sample has index `origin`, each
+    broadcast to the region's array shape."""
     k = len(region_shape)
     values = {}
+    barriers = barrier_nodes(graph)
+    never = _never() if barriers else None
     for node in graph.nodes:
         op = node.op
         if op is Op.CONST:
@@ -96,10 +137,11 @@ def _region_values(graph: Graph, region_shape, origin, params, inputs, seed):
             value = _shift(values[node.src[0].id], k, *node.arg)
         else:
             value = LOWERING[op](*[values[s.id] for s in node.src])
+        if node.id in barriers and jnp.ndim(value) > 0:
+            value = _barrier(value, never)
         values[node.id] = value
     array_shape = tuple(reversed(region_shape))
-    outs = [jnp.broadcast_to(values[o.id], array_shape).astype(jnp.float32) for o in graph.outputs]
-    return jnp.stack(outs)
+    return [jnp.broadcast_to(values[o.id], array_shape).astype(jnp.float32) for o in graph.outputs]
 
 
 def _pad_input(field, grid: Grid, before, after):
@@ -135,7 +177,16 @@ def lower(graph: Graph, shape: tuple[int, ...], tile_samples: int = DEFAULT_TILE
     grid_inner = tuple(
         slice(p, p + n) for p, n in zip(reversed(pad), reversed(grid.shape), strict=True)
     )
-    region_inner = tuple(slice(0, n) for n in reversed(region.shape))
+    # the samples of a tile's window that lie inside the region (tiles may overhang its end)
+    exact_cover = all(c == n for c, n in zip(covered, region.shape, strict=True))
+
+    def summed(out, start):
+        if exact_cover:
+            return jnp.sum(out)
+        inside = True
+        for a in range(k):
+            inside = inside & (_axis_index(tile, start, a) < region.shape[a])
+        return jnp.sum(jnp.where(inside, out, 0.0))
 
     def fn(params, inputs, seed):
         params = {name: jnp.asarray(v, dtype=jnp.float32).reshape(-1) for name, v in params.items()}
@@ -153,19 +204,25 @@ def lower(graph: Graph, shape: tuple[int, ...], tile_samples: int = DEFAULT_TILE
                 )
                 for name, v in padded.items()
             }
-            outs = _region_values(graph, ext_tile, origin, params, window, seed)
-            return outs[(slice(None), *tile_inner)]  # (outputs, *tile)
+            outs = [
+                o[tile_inner] for o in _region_values(graph, ext_tile, origin, params, window, seed)
+            ]
+            # one stacked field result: XLA gives each separate output its own fusion
+            fields = jnp.stack([outs[i] for i in field_ids]) if field_ids else jnp.zeros(0)
+            # sums reduce each output where it is computed, never storing it as a field
+            sums = jnp.stack([summed(outs[i], start) for i in sum_ids]) if sum_ids else jnp.zeros(0)
+            return fields, sums
 
         if len(starts) == 1:
-            stacked = one_tile(jnp.asarray(starts[0], dtype=jnp.int32))[:, None]
+            tile_fields, tile_sums = one_tile(jnp.asarray(starts[0], dtype=jnp.int32))
+            tile_fields, tile_sums = tile_fields[:, None], tile_sums[None]
         else:
-            stacked = jnp.moveaxis(jax.lax.map(one_tile, jnp.asarray(starts, jnp.int32)), 0, 1)
-        assembled = _assemble(stacked, counts, tile)  # (outputs, *covered region)
-        fields = assembled[(np.asarray(field_ids), *grid_inner)] if field_ids else None
-        sums = None
-        if sum_ids:
-            summed = assembled[(np.asarray(sum_ids), *region_inner)]
-            sums = jnp.sum(summed, axis=tuple(range(1, k + 1)))
+            tile_fields, tile_sums = jax.lax.map(one_tile, jnp.asarray(starts, jnp.int32))
+            tile_fields = jnp.moveaxis(tile_fields, 0, 1)
+        fields = None
+        if field_ids:
+            fields = _assemble(tile_fields, counts, tile)[(slice(None), *grid_inner)]
+        sums = jnp.sum(tile_sums, axis=0) if sum_ids else None
         return fields, sums
 
     return jax.jit(fn)
