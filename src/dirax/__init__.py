@@ -6,6 +6,7 @@ it (`vjp`, `jax_function`). The public names are listed here and nowhere else.
 
 from dirax.backends.numpy_ref import NonFiniteWarning
 from dirax.compile import compile_graph
+from dirax.dsl.components import eliminate_if_unused
 from dirax.dsl.functions import (
     abs,
     atan2,
@@ -84,6 +85,7 @@ __all__ = [
     "cos",
     "cross",
     "dot",
+    "eliminate_if_unused",
     "exp",
     "floor",
     "fract",

@@ -18,8 +18,10 @@ from pathlib import Path
 import numpy as np
 
 from dirax import NonFiniteWarning, ParamRangeWarning
+from dirax.cli_fit import add_fit_parsers
 from dirax.errors import DiraxError, ParamError
 from dirax.loader import load_program
+from dirax.optimize.report import REMOVED_KEY
 from dirax.shaders import BUILTINS, default_size
 
 EXIT_ERROR = 2
@@ -192,6 +194,9 @@ def cmd_render(args, out) -> int:
         raise DiraxError(f"--seed: expected an integer in [0, 2**32), got {args.seed}")
     width, height = parse_size(args.size) if args.size else default_size(program)
     params = read_params(args.params) if args.params else {}
+    removed = params.pop(REMOVED_KEY, None)  # components a fit pruned (params.json)
+    if removed:
+        program = program.without(removed)
     path = _output_path(args.output, program)  # checked before the (possibly slow) render
     try:
         image = program.render(
@@ -353,6 +358,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--backend", choices=("jax", "numpy"), default="jax", help="backend (default: jax)"
     )
     p_grad.set_defaults(run=cmd_grad_map)
+    add_fit_parsers(sub)
     return parser
 
 

@@ -35,6 +35,14 @@ class ProgramLoadError(DiraxError):
     """A shader name or file could not be turned into a program."""
 
 
+class ImageError(DiraxError):
+    """A target image cannot be read or used (not an image, empty, too small)."""
+
+
+class FitError(DiraxError):
+    """A fit cannot start or resume (bad settings, a corrupt or mismatched checkpoint)."""
+
+
 class GradientError(DiraxError):
     """A gradient was asked for in a way that cannot work (unknown method, bad step, ...)."""
 

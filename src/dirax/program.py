@@ -1,4 +1,4 @@
-"""`@dx.program` and the `Program` a user calls: render, vjp, info.
+"""`@dx.program` and the `Program` a user calls: render, vjp, info, without.
 
 Sits on top of the pipeline: it asks `compile.compile_graph` for the IR and hands it to a
 backend. Tracing itself lives in `dsl.program`; gradient methods in `gradients`.
@@ -52,8 +52,34 @@ def stack_channels(fields: list[np.ndarray], channels: int) -> np.ndarray:
     return fields[0] if channels == 0 else np.stack(fields, axis=-1)
 
 
+# attributes a shader may attach to its program; `without` copies them to the reduced program
+_CARRIED_ATTRIBUTES = ("default_size", "init_ranges", "param_scales")
+
+
 class Program(ProgramDef):
     """A traced-on-demand dirax program. Create one with the `@dx.program(...)` decorator."""
+
+    def without(self, names) -> Program:
+        """A new program with the components `names` (one name or several) removed as well.
+
+        Components are declared with `dx.eliminate_if_unused`; a removed one takes its fallback,
+        so its nodes leave the graph. Parameters stay declared (the removed ones go unused).
+        """
+        names = frozenset((names,) if isinstance(names, str) else names)
+        known = self.components
+        unknown = sorted((n for n in names if n not in known), key=repr)
+        if unknown:
+            listing = ", ".join(known) if known else "none (it never calls dx.eliminate_if_unused)"
+            raise ParamError(
+                f"program {self.name!r} has no component {', '.join(map(repr, unknown))}; "
+                f"its components are: {listing}"
+            )
+        declarations = {s.name: Param(s.default, s.lo, s.hi, s.is_vector) for s in self.params}
+        out = Program(self.fn, declarations, self.axes, self.name, removed=self.removed | names)
+        for attr in _CARRIED_ATTRIBUTES:
+            if hasattr(self, attr):
+                setattr(out, attr, getattr(self, attr))
+        return out
 
     def evaluate(self, shape, params=None, backend="jax", seed=0, check=False, dtype=None):
         """The output over a grid of `shape` samples (axis order), laid out last axis first."""

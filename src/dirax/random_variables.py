@@ -8,12 +8,13 @@ every sample, by
 
     theta_i(sample) = theta_i + s_i * range_i * (U_i(sample) - 1/2),   U_i ~ U[0, 1),
 
-with one learnable scale s_i per component, declared as a new parameter `<name>__scale`
-(same shape as the parameter). range_i is the declared hi - lo (1 when unbounded). Because
-the noise varies per sample, it also counts as a sampling dimension for Aδ (neighbour values
-differ), so the rules stay unchanged; gradients flow to the scales like to any parameter.
-The noise is a fixed function of (sample, stream, seed): pass a new `seed` per iteration to
-redraw it, the same seed to reproduce it. Set every scale to 0 to render the clean program.
+with one learnable scale s_i per component, declared as a new parameter `<name>__scale` (same
+shape as the parameter). range_i is the parameter's scale (`param_scale`: the program's
+`param_scales`, else the declared hi - lo). Because the noise varies per sample, it also counts
+as a sampling dimension for Aδ (neighbour values differ), so the rules stay unchanged;
+gradients flow to the scales like to any parameter. The noise is a fixed function of (sample,
+stream, seed): pass a new `seed` per iteration to redraw it, the same seed to reproduce it. Set
+every scale to 0 to render the clean program.
 """
 
 from __future__ import annotations
@@ -34,6 +35,18 @@ FIRST_STREAM = RESERVED_STREAMS  # random streams of the jitter, clear of the pr
 
 def _span(lo: float, hi: float) -> float:
     return hi - lo if math.isfinite(hi - lo) and hi > lo else 1.0
+
+
+# attributes a program may carry that describe its parameters; derived programs keep them
+PARAM_ATTRIBUTES = ("default_size", "init_ranges", "param_scales")
+
+
+def param_scale(program, name: str, lo: float, hi: float) -> float:
+    """The natural scale of a parameter component: `program.param_scales[name]` when the
+    program declares one (e.g. 200 px for a ring centre whose range spans the whole image),
+    else the width of its declared range hi - lo (1 when unbounded)."""
+    scales = getattr(program, "param_scales", None) or {}
+    return float(scales[name]) if name in scales else _span(lo, hi)
 
 
 def with_random_variables(program: Program, scale: float = 1.0, exclude=(), max_scale=10.0):
@@ -78,7 +91,8 @@ def with_random_variables(program: Program, scale: float = 1.0, exclude=(), max_
                 for i in noisy[name]:
                     jitter = random(stream) - 0.5
                     stream += 1
-                    comps[i] = comps[i] + scales[i] * _span(spec.lo[i], spec.hi[i]) * jitter
+                    span = param_scale(program, name, spec.lo[i], spec.hi[i])
+                    comps[i] = comps[i] + scales[i] * span * jitter
                 if spec.is_vector:
                     value = Vec(*comps) if spec.size <= 4 else tuple(comps)
                 else:
@@ -87,10 +101,11 @@ def with_random_variables(program: Program, scale: float = 1.0, exclude=(), max_
         return program.fn(*axes, SimpleNamespace(**values))
 
     perturbed.__doc__ = program.__doc__
-    out = Program(perturbed, declarations, program.axes, f"{program.name}+rv")
+    removed = getattr(program, "removed", frozenset())
+    out = Program(perturbed, declarations, program.axes, f"{program.name}+rv", removed=removed)
     out.noisy = {n: tuple(ix) for n, ix in noisy.items()}
     out.base = program
-    for attr in ("default_size",):
+    for attr in PARAM_ATTRIBUTES:
         if hasattr(program, attr):
             setattr(out, attr, getattr(program, attr))
     return out

@@ -1,8 +1,10 @@
 """A program definition: a Python function, its sampling axes and its declared parameters.
 
 `ProgramDef.graph` runs the function once with traced values (Python loops unroll here) and
-returns the verified IR. Running the program (render, gradients) is added on top of this
-class by `dirax.program`, so the DSL itself never imports a backend.
+returns the verified IR. Components named with `dx.eliminate_if_unused` that are in `removed`
+trace as their fallback, so their nodes never reach the graph. Running the program (render,
+gradients) is added on top of this class by `dirax.program`, so the DSL itself never imports
+a backend.
 """
 
 from __future__ import annotations
@@ -33,7 +35,14 @@ def _is_user_frame(filename: str) -> bool:
 class ProgramDef:
     """What a `@dx.program` decorator records. Subclassed by `dirax.Program`."""
 
-    def __init__(self, fn, params: dict[str, Param] | None, axes: tuple[str, ...], name: str):
+    def __init__(
+        self,
+        fn,
+        params: dict[str, Param] | None,
+        axes: tuple[str, ...],
+        name: str,
+        removed=frozenset(),
+    ):
         if not callable(fn):
             raise TraceError(f"@dx.program decorates a function, got {type(fn).__name__}")
         axes = tuple(axes)
@@ -46,19 +55,32 @@ class ProgramDef:
             if not isinstance(decl, Param):
                 raise ParamError(f"parameter {key!r} must be declared with dx.param(...)")
             specs.append(decl.named(key))
+        removed = frozenset(removed)
+        if not all(isinstance(r, str) for r in removed):
+            raise TraceError(f"removed components are named by strings, got {sorted(removed)!r}")
         self.fn = fn
         self.axes = axes
         self.name = name
         self.params: tuple[ParamSpec, ...] = tuple(specs)
+        self.removed: frozenset[str] = removed
         self.__doc__ = fn.__doc__
         self.__wrapped__ = fn
 
     def __repr__(self) -> str:
-        return f"<dirax program {self.name} axes={self.axes} params={len(self.params)}>"
+        without = f" without={','.join(sorted(self.removed))}" if self.removed else ""
+        return f"<dirax program {self.name} axes={self.axes} params={len(self.params)}{without}>"
 
     @property
     def defaults(self) -> dict[str, float | tuple[float, ...]]:
         return {p.name: (p.default if p.is_vector else p.default[0]) for p in self.params}
+
+    @property
+    def components(self) -> tuple[str, ...]:
+        """Names of the removable components (`dx.eliminate_if_unused`), in trace order.
+
+        Removed components are listed too: their names are recorded even though their nodes
+        are not in the graph."""
+        return self.graph.meta["components"]
 
     @cached_property
     def output_size(self) -> int:
@@ -69,7 +91,7 @@ class ProgramDef:
     def graph(self) -> Graph:
         """The traced, verified IR of this program (traced once, then cached)."""
         builder = GraphBuilder()
-        trace = Trace(builder, self.axes, {p.name: p for p in self.params})
+        trace = Trace(builder, self.axes, {p.name: p for p in self.params}, removed=self.removed)
         axis_values = [Expr(builder.leaf(Op.AXIS, i), trace) for i in range(len(self.axes))]
         values = {}
         for spec in self.params:
@@ -95,10 +117,16 @@ class ProgramDef:
                 "traced scalar or a dx.vec2/vec3/vec4"
             )
         outputs = tuple(as_node(v, trace) for v in items)
+        unknown = sorted(self.removed - set(trace.components))
+        if unknown:
+            known = ", ".join(trace.components) or "none"
+            raise ParamError(
+                f"program {self.name!r} has no component {', '.join(map(repr, unknown))} to "
+                f"remove; its components are: {known}"
+            )
         names = ("value",) if channels == 0 else tuple(f"channel{i}" for i in range(channels))
-        graph = Graph(
-            self.name, outputs, self.axes, self.params, names, meta={"channels": channels}
-        )
+        meta = {"channels": channels, "components": tuple(trace.components)}
+        graph = Graph(self.name, outputs, self.axes, self.params, names, meta=meta)
         return verify(graph)
 
     def _user_failure(self, error: Exception) -> TraceError:

@@ -11,7 +11,7 @@ import contextvars
 import linecache
 import os
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from dirax.errors import TraceError
 from dirax.ir.graph import ParamSpec
@@ -29,6 +29,8 @@ class Trace:
     axes: tuple[str, ...]
     params: dict[str, ParamSpec]
     next_stream: int = 0
+    removed: frozenset[str] = frozenset()  # components traced as their fallback (dsl.components)
+    components: list[str] = field(default_factory=list)  # component names, in trace order
 
     def __enter__(self) -> Trace:
         self._token = _ACTIVE.set(self)

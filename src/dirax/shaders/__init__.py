@@ -11,6 +11,7 @@ from dirax.errors import ProgramLoadError
 from dirax.program import Program
 from dirax.shaders.circle import circle
 from dirax.shaders.olympic_rings import olympic_rings
+from dirax.shaders.olympic_rings_5 import olympic_rings_5
 from dirax.shaders.rectangle import rectangle
 from dirax.shaders.ring import ring
 
@@ -21,6 +22,7 @@ BUILTINS: dict[str, Program] = {
     "ring": ring,
     "rectangle": rectangle,
     "olympic_rings": olympic_rings,
+    "olympic_rings_5": olympic_rings_5,
 }
 
 
@@ -45,6 +47,7 @@ __all__ = [
     "default_size",
     "get",
     "olympic_rings",
+    "olympic_rings_5",
     "rectangle",
     "ring",
 ]

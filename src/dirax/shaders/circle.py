@@ -25,3 +25,7 @@ def circle(x, y, p):
     """
     dist = dx.length(dx.vec2(x - p.cx, y - p.cy))
     return dx.select(dist < p.r, p.color, dx.vec3(0.0))
+
+
+# where a fit draws random initialisations (dissertation §3.4.3, the DVG comparison)
+circle.init_ranges = {"cx": (103.0, 153.0), "cy": (103.0, 153.0), "r": (15.0, 65.0)}

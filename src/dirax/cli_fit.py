@@ -1,0 +1,111 @@
+"""The `dirax fit` and `dirax compare` commands: argument parsing and printing only.
+
+Part of the command line (`dirax.cli` registers these parsers); the work is done by
+`dirax.optimize.session.fit` and `dirax.optimize.compare`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from dirax.errors import DiraxError
+from dirax.loader import load_program
+from dirax.optimize.fit import METHODS
+
+EXIT_INTERRUPTED = 130
+
+
+def parse_size(text):
+    from dirax.cli import parse_size as parse
+
+    return parse(text)
+
+
+def _seconds(value) -> str:
+    return "never" if value is None or not math.isfinite(value) else f"{value:.2f} s"
+
+
+def print_fit(result, out) -> None:
+    s = result.success
+    print(
+        f"best restart {result.best_restart}: MSE {result.mse:.5g} (PSNR {result.psnr:.2f} dB) "
+        f"at {result.config.size[0]}x{result.config.size[1]}",
+        file=out,
+    )
+    print(
+        f"{s['succeeded']}/{s['restarts']} restarts reached 2x the best error; median success "
+        f"time {_seconds(s['median_success_time_s'])}, expected time to success "
+        f"{_seconds(s['expected_time_to_success_s'])} (loop {result.wall_seconds:.1f} s)",
+        file=out,
+    )
+    dropped = [i for i, status in enumerate(result.status) if status == "dropped"]
+    if dropped:
+        print(f"dropped (non-finite loss): restarts {dropped}", file=out)
+    if result.removed:
+        print(f"pruned components: {', '.join(result.removed)}", file=out)
+    for path in result.files.values():
+        print(f"wrote {path}", file=out)
+
+
+def cmd_fit(args, out) -> int:
+    from dirax.optimize.session import FitInterrupted, fit
+
+    program = load_program(args.shader)
+    out_dir = Path(args.resume or args.out or f"out/{program.name}")
+    if args.resume and args.out and Path(args.out) != Path(args.resume):
+        raise DiraxError("--resume DIR continues the fit in DIR; drop --out or give the same DIR")
+    try:
+        result = fit(
+            program,
+            args.target,
+            size=parse_size(args.size) if args.size else None,
+            restarts=args.restarts,
+            iters=args.iters,
+            seed=args.seed,
+            method=args.method,
+            random_variables=not args.no_random,
+            out=out_dir,
+            resume=bool(args.resume),
+            prune=not args.no_prune,
+            progress=not args.quiet,
+            learning_rate=args.lr,
+            schedule=args.schedule,
+        )
+    except FitInterrupted as stop:
+        print(f"dirax: {stop}", file=out)
+        return EXIT_INTERRUPTED
+    print_fit(result, out)
+    return 0
+
+
+def add_fit_parsers(sub) -> None:
+    p = sub.add_parser(
+        "fit",
+        help="fit a shader's parameters to a target image",
+        description="Fit SHADER's parameters to a target image: multi-scale L2 loss, Adam, "
+        "random restarts batched with jax.vmap, gradients by Aδ (default). Writes params.json, "
+        "result.png, compare.png, convergence.png, history.csv and summary.json into --out; "
+        "Ctrl-C leaves a checkpoint that --resume continues.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("shader", metavar="SHADER", help="a built-in name or path/to/file.py[:NAME]")
+    p.add_argument("--target", required=True, help="the image to match (PNG or JPEG)")
+    p.add_argument("--out", help="output directory (default: out/SHADER)")
+    p.add_argument(
+        "--size", metavar="WxH", help="render size (default: the target's, at most 480 wide)"
+    )
+    p.add_argument("--iters", type=int, default=2000, help="iterations per restart")
+    p.add_argument("--restarts", type=int, default=16, help="random initialisations")
+    p.add_argument("--seed", type=int, default=0, help="seed of initialisations and noise")
+    p.add_argument("--method", choices=METHODS, default="adelta", help="gradient method")
+    p.add_argument(
+        "--no-random", action="store_true", help="no random variables on Dirac parameters"
+    )
+    p.add_argument("--no-prune", action="store_true", help="keep every component")
+    p.add_argument("--lr", type=float, default=0.01, help="Adam learning rate (normalised)")
+    p.add_argument("--schedule", choices=("constant", "cosine"), default="constant")
+    p.add_argument("--resume", metavar="DIR", help="continue the fit checkpointed in DIR")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=cmd_fit)

@@ -1,0 +1,287 @@
+"""`dx.fit`: one fit from a program and a target to a FitResult, with progress, checkpoints,
+resume, pruning and the output files. The user-facing layer over `optimize.fit` (the
+batched loop), `optimize.checkpoint` and `optimize.report`; `dirax fit` is a thin CLI on top.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import signal
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from dirax.errors import FitError, ImageError
+from dirax.optimize import checkpoint, report
+from dirax.optimize.fit import (
+    FitConfig,
+    FitState,
+    Objective,
+    best_restart,
+    clean_best,
+    fit_model,
+    history_arrays,
+    initial_state,
+    psnr_of_mse,
+    run_loop,
+)
+from dirax.optimize.images import default_size, load_target, psnr, resize
+from dirax.optimize.prune import prune as prune_components
+from dirax.optimize.space import ParamSpace, resampled
+from dirax.optimize.success import SUCCESS_FACTOR, summarize
+
+
+class FitInterrupted(FitError):
+    """The fit was interrupted (Ctrl-C); a checkpoint was written to resume from."""
+
+
+@dataclass
+class FitResult:
+    """What a fit found. `params` are the best restart's clean parameters (no noise scales)
+    of `program` (pruned when components were removed); `image` renders them at the fit
+    size; `times`/`errors` are (iterations, restarts) tables of each restart's clock and
+    recorded full-resolution MSE (nan once it stopped)."""
+
+    program: object
+    params: dict
+    image: np.ndarray
+    initial: np.ndarray
+    target: np.ndarray
+    config: FitConfig
+    best_restart: int
+    mse: float
+    removed: tuple[str, ...]
+    times: np.ndarray
+    errors: np.ndarray
+    history: dict
+    status: list[str]
+    restart_mse: list[float]
+    wall_seconds: float
+    success: dict = field(default_factory=dict)
+    files: dict = field(default_factory=dict)
+
+    @property
+    def psnr(self) -> float:
+        return psnr_of_mse(self.mse)
+
+    def summary(self) -> dict:
+        finite = [m if math.isfinite(m) else None for m in self.restart_mse]
+        return {
+            "program": self.program.name,
+            "best_mse": self.mse,
+            "psnr_db": self.psnr if math.isfinite(self.psnr) else None,
+            "best_restart": self.best_restart,
+            "removed_components": list(self.removed),
+            "wall_seconds": self.wall_seconds,
+            "iterations": int(len(self.history["iteration"])),
+            "restart_status": self.status,
+            "restart_best_mse": finite,
+            "restarts_dropped": [i for i, s in enumerate(self.status) if s == "dropped"],
+            "success": self.success,
+            "config": self.config.to_json(),
+        }
+
+
+def _target_array(target, size):
+    if isinstance(target, (str, Path)):
+        return load_target(target, size)
+    image = np.asarray(target, dtype=np.float32)
+    if image.ndim == 2:
+        image = np.repeat(image[..., None], 3, axis=-1)
+    if image.ndim != 3 or image.shape[-1] not in (3, 4) or min(image.shape[:2]) < 2:
+        raise ImageError(f"a target array must be (H, W, 3) with H, W >= 2, got {image.shape}")
+    if image.shape[-1] == 4:
+        image = image[..., :3] * image[..., 3:] + (1.0 - image[..., 3:])
+    return resize(image, tuple(size) if size else default_size(image.shape))
+
+
+def _fingerprint(program, target, config: FitConfig) -> dict:
+    digest = hashlib.sha256(np.round(target * 255).astype(np.uint8).tobytes()).hexdigest()
+    keep = ("size", "iters", "restarts", "seed", "method", "random_variables", "alternations")
+    settings = {k: v for k, v in config.to_json().items() if k in keep}
+    return {"program": program.name, "target_sha256": digest[:16], **settings}
+
+
+class _StopOnSignal:
+    """While active, SIGINT (Ctrl-C) and SIGTERM ask the loop to stop after the current
+    iteration instead of killing it mid-update; a second Ctrl-C interrupts at once."""
+
+    def __init__(self):
+        self.flag = False
+        self._saved = {}
+
+    def requested(self) -> bool:
+        return self.flag
+
+    def _handle(self, signum, frame):
+        if self.flag and signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        self.flag = True
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._saved[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc):
+        for sig, handler in self._saved.items():
+            signal.signal(sig, handler)
+
+
+def _bar(total, initial, enabled):
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, initial=initial, disable=not enabled, unit="it", dynamic_ncols=True)
+
+
+def fit(
+    program,
+    target,
+    *,
+    size=None,
+    restarts: int = 16,
+    iters: int = 2000,
+    seed: int = 0,
+    method: str = "adelta",
+    random_variables: bool = True,
+    out=None,
+    resume: bool = False,
+    prune: bool = True,
+    progress: bool = True,
+    threshold: float | None = None,
+    **options,
+) -> FitResult:
+    """Fit `program`'s parameters to `target` (an image path or an (H, W, 3) array in [0, 1]).
+
+    `size` (width, height) is the render size (default: the target's, capped at 480 wide).
+    `restarts` random initialisations run as one vmapped batch for up to `iters` iterations.
+    With `out`, outputs and checkpoints go there; `resume=True` continues from out's
+    checkpoint. `threshold` sets the success threshold (default 2x the best error found).
+    Other keyword options go to `FitConfig` (learning_rate, schedule, fd_step, ...).
+    """
+    if not program.params:
+        raise FitError(f"program {program.name!r} has no parameters to fit")
+    if resume and out is None:
+        raise FitError("resume needs the output directory of the fit to continue (out=...)")
+    target = _target_array(target, size)
+    size = (target.shape[1], target.shape[0])
+    if isinstance(restarts, (int, np.integer)) and restarts < 1:
+        raise FitError(f"restarts must be at least 1, got {restarts}")
+    config = FitConfig(
+        size=size,
+        iters=iters,
+        restarts=restarts,
+        seed=seed,
+        method=method,
+        random_variables=random_variables,
+        **options,
+    ).validate()
+    view, model = fit_model(program, config)
+    objective = Objective(model, target, config)
+    fingerprint = _fingerprint(program, target, config)
+    if resume:
+        state = checkpoint.load(out, fingerprint)
+    else:
+        rng = np.random.default_rng(config.seed)
+        state = initial_state(objective, objective.space.random_inits(config.restarts, rng))
+    messages = []
+    bar = _bar(config.iters, state.iteration, progress)
+
+    def log(message):
+        messages.append(message)
+        bar.write(f"dirax fit: {message}")
+
+    def show(state, loss, mse):
+        running = state.status == FitState.RUNNING
+        best = float(np.min(state.best_mse))
+        bar.set_postfix_str(
+            f"stage {state.stage_index + 1} | restarts {int(running.sum())}/{config.restarts} "
+            f"running | loss {np.nanmedian(np.where(running, loss, np.nan)):.4g} | best mse "
+            f"{best:.4g} ({psnr_of_mse(best):.1f} dB)",
+            refresh=False,
+        )
+        bar.update(1)
+
+    saver = (lambda s: checkpoint.save(out, s, fingerprint)) if out is not None else None
+    try:
+        with _StopOnSignal() as stop:
+            state = run_loop(objective, state, show, saver, log, stop.requested)
+    except KeyboardInterrupt:
+        bar.close()
+        if saver is None:
+            raise FitInterrupted(
+                "fit interrupted; no --out was given, so nothing was kept"
+            ) from None
+        saver(state)
+        raise FitInterrupted(
+            f"fit interrupted at iteration {state.iteration}; a checkpoint is in {out}. "
+            f"Continue with --resume {out}"
+        ) from None
+    bar.close()
+    if saver:
+        saver(state)
+    result = _result(program, view, objective, state, target, config, threshold, prune, log)
+    if out is not None:
+        result.files = report.write_outputs(out, result)
+    return result
+
+
+def _result(program, view, objective, state, target, config, threshold, prune, log):
+    space = objective.space
+    base_space = ParamSpace.of(view)
+    best = best_restart(state)
+    theta = clean_best(space, base_space, state.best_u[best])
+    params = base_space.to_json(theta)
+    initial = clean_best(space, base_space, state.init_u[best])
+    width, height = config.size
+
+    def render(prog, values):
+        return np.asarray(resampled(prog, config.size).render(width, height, values))
+
+    image = render(program, params)
+    mse = float(np.mean((image - target) ** 2))
+    removed: tuple[str, ...] = ()
+    fitted = program
+    if prune and getattr(program, "components", ()):
+        pruned = prune_components(
+            program,
+            params,
+            lambda prog, values: float(np.mean((render(prog, values) - target) ** 2)),
+        )
+        removed = tuple(pruned.removed)
+        if removed:
+            fitted = pruned.program
+            image = render(fitted, params)
+            mse = float(np.mean((image - target) ** 2))
+            log(f"pruned components that did not lower the error: {', '.join(removed)}")
+    history = history_arrays(state)
+    times = np.asarray(history["time"], dtype=np.float64).reshape(-1, config.restarts)
+    errors = np.asarray(history["mse"], dtype=np.float64).reshape(-1, config.restarts)
+    status_names = {0: "finished", 1: "stalled", 2: "dropped"}
+    floor = float(np.min(np.where(state.status == 2, np.inf, state.best_mse)))
+    chosen = threshold if threshold is not None else SUCCESS_FACTOR * floor
+    return FitResult(
+        program=fitted,
+        params=params,
+        image=image,
+        initial=render(program, base_space.to_json(initial)),
+        target=target,
+        config=config,
+        best_restart=best,
+        mse=mse,
+        removed=removed,
+        times=times,
+        errors=errors,
+        history=history,
+        status=[status_names[int(s)] for s in state.status],
+        restart_mse=[float(m) for m in state.best_mse],
+        wall_seconds=float(state.wall),
+        success=summarize(times, errors, state.clock, chosen),
+    )
+
+
+__all__ = ["FitInterrupted", "FitResult", "fit", "psnr"]
