@@ -50,6 +50,7 @@ from dirax.errors import (
     UnsupportedOpError,
 )
 from dirax.optimize import metrics
+from dirax.optimize.session import FitInterrupted, FitResult, fit
 from dirax.program import Program, program
 from dirax.random_variables import clean_params, with_random_variables
 
@@ -94,6 +95,9 @@ __all__ = [
     "log",
     "max",
     "metrics",
+    "fit",
+    "FitResult",
+    "FitInterrupted",
     "min",
     "mix",
     "mod",

@@ -18,7 +18,10 @@ SMALL = {
     "ring": ((64, 48), {"cx": 31.0, "cy": 25.0, "r": 17.2, "stroke": 4.1}),
     "rectangle": ((64, 48), {"cx": 32.0, "cy": 40.0, "width": 20.3, "height": 25.7}),
     "olympic_rings": ((96, 64), None),  # scaled below
+    "olympic_rings_5": ((96, 64), None),
 }
+# the 2D shaders built from circles and boxes; celtic_knot and tf_raycast have their own tests
+FLAT = sorted(SMALL)
 GEOMETRY_SUFFIXES = ("_center", "_radius")
 
 
@@ -35,7 +38,15 @@ def small_params(name: str) -> tuple[tuple[int, int], dict]:
 
 
 def test_registry_names_every_builtin():
-    assert set(BUILTINS) == {"circle", "ring", "rectangle", "olympic_rings"}
+    assert set(BUILTINS) == {
+        "circle",
+        "ring",
+        "rectangle",
+        "olympic_rings",
+        "olympic_rings_5",
+        "celtic_knot",
+        "tf_raycast",
+    }
     for name, program in BUILTINS.items():
         assert isinstance(program, dx.Program)
         assert program.name == name
@@ -54,7 +65,7 @@ def test_get_unknown_name_lists_builtins():
 
 
 @pytest.mark.filterwarnings("ignore::dirax.ParamRangeWarning")  # hidden rings scaled too
-@pytest.mark.parametrize("name", sorted(BUILTINS))
+@pytest.mark.parametrize("name", FLAT)
 def test_numpy_and_jax_agree(name):
     (w, h), params = small_params(name)
     program = BUILTINS[name]
@@ -68,7 +79,14 @@ def test_numpy_and_jax_agree(name):
 
 def test_parameter_counts():
     components = {name: sum(p.size for p in prog.params) for name, prog in BUILTINS.items()}
-    assert components == {"circle": 6, "ring": 7, "rectangle": 8, "olympic_rings": 80}
+    assert {k: components[k] for k in FLAT} == {
+        "circle": 6,
+        "ring": 7,
+        "rectangle": 8,
+        "olympic_rings": 80,
+        "olympic_rings_5": 40,
+    }
+    assert components["celtic_knot"] == 42
     assert len(olympic_rings.params) == 50  # 10 rings x (center, radius, ratio, tilt, color)
 
 
@@ -79,7 +97,7 @@ def test_every_parameter_has_a_range_containing_its_default(name):
         assert all(lo <= d <= hi for lo, d, hi in zip(p.lo, p.default, p.hi, strict=True))
 
 
-@pytest.mark.parametrize("name", sorted(BUILTINS))
+@pytest.mark.parametrize("name", FLAT)
 def test_dirac_parameters_are_geometry_not_colour(name):
     info = BUILTINS[name].info()
     by_name = {p["name"]: p for p in info["params"]}

@@ -9,11 +9,13 @@ from __future__ import annotations
 
 from dirax.errors import ProgramLoadError
 from dirax.program import Program
+from dirax.shaders.celtic_knot import celtic_knot
 from dirax.shaders.circle import circle
 from dirax.shaders.olympic_rings import olympic_rings
 from dirax.shaders.olympic_rings_5 import olympic_rings_5
 from dirax.shaders.rectangle import rectangle
 from dirax.shaders.ring import ring
+from dirax.shaders.tf_raycast import tf_raycast
 
 DEFAULT_SIZE = (256, 256)
 
@@ -23,6 +25,8 @@ BUILTINS: dict[str, Program] = {
     "rectangle": rectangle,
     "olympic_rings": olympic_rings,
     "olympic_rings_5": olympic_rings_5,
+    "celtic_knot": celtic_knot,
+    "tf_raycast": tf_raycast,
 }
 
 
@@ -43,6 +47,7 @@ def default_size(program: Program) -> tuple[int, int]:
 __all__ = [
     "BUILTINS",
     "DEFAULT_SIZE",
+    "celtic_knot",
     "circle",
     "default_size",
     "get",
@@ -50,4 +55,5 @@ __all__ = [
     "olympic_rings_5",
     "rectangle",
     "ring",
+    "tf_raycast",
 ]
