@@ -143,3 +143,15 @@ def test_grad_map_with_ad_is_black_at_the_edges(capsys, tmp_path):
     out_png = tmp_path / "ad.png"
     run(capsys, "grad-map", "circle", "--param", "r", "--method", "ad", "-o", str(out_png))
     assert np.asarray(Image.open(out_png)).max() == 0
+
+
+def test_render_scale_draws_the_whole_layout_smaller(capsys, tmp_path):
+    small, full = tmp_path / "s.png", tmp_path / "f.png"
+    run(capsys, "render", "olympic_rings", "--scale", "0.25", "-o", str(small))
+    run(capsys, "render", "olympic_rings", "-o", str(full))
+    a = np.asarray(Image.open(small), dtype=np.float64)
+    assert a.shape == (160, 240, 3)
+    b = np.asarray(Image.open(full).resize((240, 160), Image.BOX), dtype=np.float64)
+    assert np.mean(np.abs(a - b)) < 12  # the same picture, sampled 4x coarser
+    assert main(["render", "circle", "--scale", "0", "-o", str(small)]) == 2
+    assert "--scale must be in (0, 16]" in capsys.readouterr().err

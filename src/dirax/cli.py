@@ -22,6 +22,7 @@ from dirax.cli_fit import add_fit_parsers
 from dirax.errors import DiraxError, ParamError
 from dirax.loader import load_program
 from dirax.optimize.report import REMOVED_KEY
+from dirax.optimize.space import resampled
 from dirax.shaders import BUILTINS, default_size
 
 EXIT_ERROR = 2
@@ -197,6 +198,14 @@ def cmd_render(args, out) -> int:
     removed = params.pop(REMOVED_KEY, None)  # components a fit pruned (params.json)
     if removed:
         program = program.without(removed)
+    if args.scale is not None:
+        if args.size:
+            raise DiraxError("give --size (pixels of the layout) or --scale, not both")
+        if not 0 < args.scale <= 16:
+            raise DiraxError(f"--scale must be in (0, 16], got {args.scale}")
+        w0, h0 = default_size(program)
+        width, height = max(1, round(w0 * args.scale)), max(1, round(h0 * args.scale))
+        program = resampled(program, (width, height))
     path = _output_path(args.output, program)  # checked before the (possibly slow) render
     try:
         image = program.render(
@@ -318,6 +327,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--size",
         metavar="WxH",
         help="image size in pixels, e.g. 256x256 (default: the program's own, else 256x256)",
+    )
+    p_render.add_argument(
+        "--scale",
+        type=float,
+        help="the program's whole layout at this many output pixels per layout pixel, e.g. "
+        "0.25 renders a 960x640 layout at 240x160 (instead of --size, which crops)",
     )
     p_render.add_argument(
         "-o", "--output", metavar="OUT.png", help="output file (default: NAME.png here)"
