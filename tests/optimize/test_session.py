@@ -58,13 +58,13 @@ def test_interrupt_then_resume_matches_an_uninterrupted_fit(target_file, tmp_pat
     whole = session.fit(circle, target_file, out=tmp_path / "whole", **SETTINGS)
     real = session.run_loop
 
-    def interrupt_at_40(objective, state, progress, saver, log, stop):
+    def interrupt_at_40(objective, state, progress, saver, log, stop, step):
         def show(s, loss, mse):
             progress(s, loss, mse)
             if s.iteration == 40:
                 os.kill(os.getpid(), signal.SIGINT)  # a real Ctrl-C
 
-        return real(objective, state, show, saver, log, stop)
+        return real(objective, state, show, saver, log, stop, step)
 
     monkeypatch.setattr(session, "run_loop", interrupt_at_40)
     out = tmp_path / "cut"

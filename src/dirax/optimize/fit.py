@@ -202,22 +202,22 @@ def run_loop(
     checkpoint=None,
     log=None,
     stop_requested=lambda: False,
+    step=None,
 ):
     """Advance `state` to the end of the budget. `progress(state, loss, mse)` is called per
     iteration, `checkpoint(state)` every `checkpoint_seconds`, `log(message)` on events.
     When `stop_requested()` turns true (checked between iterations, so the state is always
-    whole) the loop raises KeyboardInterrupt with `state` synced."""
+    whole) the loop raises KeyboardInterrupt with `state` synced. `step` is the compiled step
+    (`compile_step`), compiled here when not given."""
     config = objective.config
     n_terms = objective.loss.n_terms
     length = stage_length(config.iters, n_terms, config.alternations)
     patience = max(1, length // 4)
     total_stages = config.alternations * n_terms
     stall_limit = config.stall_stages or n_terms
-    treedef = jax.tree.structure(jax.vmap(objective.optimizer.init)(jnp.asarray(state.u)))
-    opt_state = jax.tree.unflatten(treedef, [jnp.asarray(x) for x in state.opt_leaves])
-    u = jnp.asarray(state.u)
+    u, opt_state = device_state(objective, state)
     key = jax.random.PRNGKey(config.seed)
-    step = _compiled_step(objective, u, opt_state, n_terms, log)
+    step = step or compile_step(objective, state, log)
     last_save = time.perf_counter()
 
     def sync():
@@ -261,9 +261,18 @@ def run_loop(
     return state
 
 
-def _compiled_step(objective, u, opt_state, n_terms, log):
+def device_state(objective: Objective, state: FitState):
+    """(u, Adam state) of `state` as device arrays, the Adam state rebuilt from its leaves."""
+    treedef = jax.tree.structure(jax.vmap(objective.optimizer.init)(jnp.asarray(state.u)))
+    opt_state = jax.tree.unflatten(treedef, [jnp.asarray(x) for x in state.opt_leaves])
+    return jnp.asarray(state.u), opt_state
+
+
+def compile_step(objective: Objective, state: FitState, log=None):
     """The batched step compiled ahead of the loop, so no iteration's time includes XLA."""
     config = objective.config
+    n_terms = objective.loss.n_terms
+    u, opt_state = device_state(objective, state)
     start = time.perf_counter()
     example = (
         u,

@@ -22,6 +22,7 @@ from dirax.optimize.fit import (
     Objective,
     best_restart,
     clean_best,
+    compile_step,
     fit_model,
     history_arrays,
     initial_state,
@@ -188,19 +189,27 @@ def fit(
     else:
         rng = np.random.default_rng(config.seed)
         state = initial_state(objective, objective.space.random_inits(config.restarts, rng))
-    messages = []
-    bar = _bar(config.iters, state.iteration, progress)
+    bar = None
 
     def log(message):
-        messages.append(message)
-        bar.write(f"dirax fit: {message}")
+        if not progress:
+            return
+        (bar.write if bar is not None else print)(f"dirax fit: {message}")
+
+    log(
+        f"compiling one batched step: {program.name} at {size[0]}x{size[1]}, "
+        f"{config.restarts} restarts x {objective.space.size} values, {config.method}"
+        + (" with random variables" if model is not view else "")
+    )
+    step = compile_step(objective, state, log)
+    bar = _bar(config.iters, state.iteration, progress)
 
     def show(state, loss, mse):
         running = state.status == FitState.RUNNING
         best = float(np.min(state.best_mse))
         bar.set_postfix_str(
             f"stage {state.stage_index + 1} | restarts {int(running.sum())}/{config.restarts} "
-            f"running | loss {np.nanmedian(np.where(running, loss, np.nan)):.4g} | best mse "
+            f"running | loss {np.median(loss[running]) if running.any() else np.nan:.4g} | best mse "
             f"{best:.4g} ({psnr_of_mse(best):.1f} dB)",
             refresh=False,
         )
@@ -209,7 +218,7 @@ def fit(
     saver = (lambda s: checkpoint.save(out, s, fingerprint)) if out is not None else None
     try:
         with _StopOnSignal() as stop:
-            state = run_loop(objective, state, show, saver, log, stop.requested)
+            state = run_loop(objective, state, show, saver, log, stop.requested, step)
     except KeyboardInterrupt:
         bar.close()
         if saver is None:
