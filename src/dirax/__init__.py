@@ -49,6 +49,7 @@ from dirax.errors import (
     TraceError,
     UnsupportedOpError,
 )
+from dirax.export import export_glsl
 from dirax.optimize import metrics
 from dirax.optimize.session import FitInterrupted, FitResult, fit
 from dirax.program import Program, program
@@ -88,6 +89,7 @@ __all__ = [
     "dot",
     "eliminate_if_unused",
     "exp",
+    "export_glsl",
     "floor",
     "fract",
     "jax_function",

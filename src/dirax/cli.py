@@ -18,6 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from dirax import NonFiniteWarning, ParamRangeWarning
+from dirax.cli_compare import add_compare_parsers
+from dirax.cli_export import add_export_parsers
 from dirax.cli_fit import add_fit_parsers
 from dirax.errors import DiraxError, ParamError
 from dirax.loader import load_program
@@ -374,6 +376,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p_grad.set_defaults(run=cmd_grad_map)
     add_fit_parsers(sub)
+    add_compare_parsers(sub)
+    add_export_parsers(sub)
     return parser
 
 

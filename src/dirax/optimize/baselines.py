@@ -271,7 +271,7 @@ def run_baseline(
     seconds and `max_evals` renders. `popsize` is CMA-ES's population (default 4 + 3 ln n).
     `threshold`: the success threshold (default 2x the best error found); `log(message)` is
     called after each restart."""
-    from dirax.optimize.session import _target_array
+    from dirax.optimize.session import target_array
 
     if method not in BASELINES:
         raise FitError(
@@ -284,7 +284,7 @@ def run_baseline(
     if not isinstance(max_evals, (int, np.integer)) or max_evals < 1:
         raise FitError(f"max_evals must be a positive integer, got {max_evals!r}")
     check_seed(seed)
-    target = _target_array(target, size)
+    target = target_array(target, size)
     size = (target.shape[1], target.shape[0])
     config = FitConfig(size=size, restarts=1, seed=seed, method="ad", random_variables=False)
     view, model = fit_model(program, config.validate())

@@ -43,7 +43,7 @@ from dirax.optimize import report
 from dirax.optimize.baselines import BASELINES, Variant, run_baseline, variants
 from dirax.optimize.baselines import write_outputs as write_baseline_outputs
 from dirax.optimize.fit import FitConfig, Objective, fit_model, initial_state, psnr_of_mse, run_loop
-from dirax.optimize.session import FitInterrupted, _target_array, fit
+from dirax.optimize.session import FitInterrupted, fit, target_array
 from dirax.optimize.space import ParamSpace
 
 LABELS = {
@@ -168,11 +168,11 @@ def _seconds_per_iteration(program, target, options, restarts, seed) -> float:
 
 
 def _tables(result):
-    """(times, errors, per-restart seconds); a fit restart's runtime is its last clock."""
+    """(times, errors, per-restart seconds) of a FitResult or a BaselineResult."""
     times = np.asarray(result.times, np.float64)
     total = getattr(result, "total", None)
     if total is None:
-        total = np.max(np.nan_to_num(times, nan=0.0), axis=0, initial=0.0)
+        total = result.restart_seconds
     return times, np.asarray(result.errors, np.float64), np.asarray(total, np.float64)
 
 
@@ -200,7 +200,7 @@ def compare(
     variant's outputs) into `out` when given. Progress lines go to stderr."""
     names = parse_methods(methods)
     _check(program, restarts, iters, budget_factor)
-    target = _target_array(target, size)
+    target = target_array(target, size)
     size = (target.shape[1], target.shape[0])
     half_rv, half_plain = (_half_parameters(program, size, rv) for rv in (True, False))
     plan = [v for name in names for v in variants(name, quick, half_rv, half_plain)]

@@ -283,6 +283,7 @@ def compile_step(objective: Objective, state: FitState, log=None):
         jax.random.split(jax.random.PRNGKey(0), config.restarts),
     )
     compiled = objective.step.lower(*example).compile()
+    jax.block_until_ready(compiled(*example))  # first run (allocations) off the clock too
     if log:
         log(f"compiled the batched step in {time.perf_counter() - start:.1f} s")
     return compiled
@@ -357,9 +358,10 @@ def clean_best(space: ParamSpace, base_space: ParamSpace, u: np.ndarray) -> np.n
     """The base program's parameters (no noise scales) from a normalised vector of `space`."""
     theta = np.asarray(u, np.float64) * space.scale
     by_component = dict(zip(zip(space.names, space.index, strict=True), theta, strict=True))
-    return np.asarray(
+    theta = np.asarray(
         [by_component[c] for c in zip(base_space.names, base_space.index, strict=True)]
     )
+    return np.clip(theta, base_space.lo, base_space.hi)  # float32 rounding at a bound
 
 
 def psnr_of_mse(mse: float) -> float:

@@ -61,6 +61,7 @@ class FitResult:
     status: list[str]
     restart_mse: list[float]
     wall_seconds: float
+    restart_seconds: np.ndarray  # (restarts,) compute time each restart ran
     success: dict = field(default_factory=dict)
     files: dict = field(default_factory=dict)
 
@@ -86,7 +87,8 @@ class FitResult:
         }
 
 
-def _target_array(target, size):
+def target_array(target, size) -> np.ndarray:
+    """A target given as a path or an array -> (H, W, 3) float32 at `size` (or its default)."""
     if isinstance(target, (str, Path)):
         return load_target(target, size)
     image = np.asarray(target, dtype=np.float32)
@@ -168,7 +170,7 @@ def fit(
         raise FitError(f"program {program.name!r} has no parameters to fit")
     if resume and out is None:
         raise FitError("resume needs the output directory of the fit to continue (out=...)")
-    target = _target_array(target, size)
+    target = target_array(target, size)
     size = (target.shape[1], target.shape[0])
     if isinstance(restarts, (int, np.integer)) and restarts < 1:
         raise FitError(f"restarts must be at least 1, got {restarts}")
@@ -207,9 +209,10 @@ def fit(
     def show(state, loss, mse):
         running = state.status == FitState.RUNNING
         best = float(np.min(state.best_mse))
+        median = np.median(loss[running]) if running.any() else np.nan
         bar.set_postfix_str(
             f"stage {state.stage_index + 1} | restarts {int(running.sum())}/{config.restarts} "
-            f"running | loss {np.median(loss[running]) if running.any() else np.nan:.4g} | best mse "
+            f"running | loss {median:.4g} | best mse "
             f"{best:.4g} ({psnr_of_mse(best):.1f} dB)",
             refresh=False,
         )
@@ -289,6 +292,7 @@ def _result(program, view, objective, state, target, config, threshold, prune, l
         status=[status_names[int(s)] for s in state.status],
         restart_mse=[float(m) for m in state.best_mse],
         wall_seconds=float(state.wall),
+        restart_seconds=np.asarray(state.clock, dtype=np.float64),
         success=summarize(times, errors, state.clock, chosen),
     )
 

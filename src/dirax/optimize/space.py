@@ -114,9 +114,14 @@ class ParamSpace:
         return lo, hi
 
     def random_inits(self, count: int, rng: np.random.Generator) -> np.ndarray:
-        """(count, size) parameter vectors drawn uniformly inside `init_bounds`."""
+        """(count, size) parameter vectors drawn uniformly inside `init_bounds`. Noise scales
+        take no draw (they start at their default), so a program with and without random
+        variables gets the same starting points from the same seed."""
         lo, hi = self.init_bounds()
-        return lo + (hi - lo) * rng.uniform(size=(count, self.size))
+        drawn = np.asarray([not n.endswith(SCALE_SUFFIX) for n in self.names])
+        out = np.tile(lo, (count, 1))
+        out[:, drawn] += (hi - lo)[drawn] * rng.uniform(size=(count, int(drawn.sum())))
+        return out
 
     def to_u(self, theta):
         return theta / self.scale

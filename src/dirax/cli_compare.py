@@ -1,0 +1,87 @@
+"""The `dirax compare` command: argument parsing and printing only.
+
+Part of the command line (`dirax.cli` registers `add_compare_parsers`); the work is done by
+`dirax.optimize.compare.compare`, which writes table.md, convergence.png, compare.json and a
+folder per method; this module prints the table and where the files went.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from dirax.loader import load_program
+
+EXIT_INTERRUPTED = 130
+
+
+def cmd_compare(args, out) -> int:
+    from dirax.cli import parse_size
+    from dirax.optimize.compare import CompareInterrupted, compare, markdown_table
+
+    program = load_program(args.shader)
+    try:
+        result = compare(
+            program,
+            args.target,
+            size=parse_size(args.size) if args.size else None,
+            restarts=args.restarts,
+            iters=args.iters,
+            seed=args.seed,
+            out=Path(args.out or f"out/{program.name}-compare"),
+            methods=args.methods,
+            budget_factor=args.budget_factor,
+            quick=args.quick,
+            progress=not args.quiet,
+        )
+    except CompareInterrupted as stop:
+        print(f"dirax: {stop}", file=out)
+        return EXIT_INTERRUPTED
+    print(markdown_table(result), file=out)
+    for name, path in result.files.items():
+        print(f"wrote {path}{'/' if name in result.runs else ''}", file=out)
+    return 0
+
+
+def add_compare_parsers(sub) -> None:
+    """Register `dirax compare` on an argparse subparsers object."""
+    from dirax.optimize.compare import DEFAULT_BUDGET_FACTOR, METHODS
+
+    p = sub.add_parser(
+        "compare",
+        help="compare Aδ with FD*, SPSA*, AD, CMA-ES, Nelder-Mead and Powell on one target",
+        description="Fit SHADER to a target with Aδ (with and without random variables) and "
+        "with its baselines under the same loss, restarts and time budget (Table 3.2 of the "
+        "dissertation). Success: 2x ours' minimum error. Writes table.md, convergence.png, "
+        "compare.json and each method's best variant's outputs into --out. --quick runs 2 "
+        "step sizes of FD* (no random variables) and SPSA* (1 direction, no random "
+        "variables) instead of 10 and 30 variants.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("shader", metavar="SHADER", help="a built-in name or path/to/file.py[:NAME]")
+    p.add_argument("--target", required=True, help="the image to match (PNG or JPEG)")
+    p.add_argument("--out", help="output directory (default: out/SHADER-compare)")
+    p.add_argument(
+        "--size", metavar="WxH", help="render size (default: the target's, at most 480 wide)"
+    )
+    p.add_argument("--restarts", type=int, default=16, help="random initialisations")
+    p.add_argument("--iters", type=int, default=2000, help="iterations per restart of ours")
+    p.add_argument("--seed", type=int, default=0, help="seed of initialisations and noise")
+    p.add_argument(
+        "--methods",
+        metavar="A,B,...",
+        help=f"methods to run (default: all): {','.join(METHODS)}; ours always runs",
+    )
+    p.add_argument(
+        "--budget-factor",
+        type=float,
+        default=DEFAULT_BUDGET_FACTOR,
+        metavar="F",
+        help="each baseline may run F x ours' loop time",
+    )
+    p.add_argument("--quick", action="store_true", help="a reduced variant set (smoke runs)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(run=cmd_compare)
+
+
+__all__ = ["add_compare_parsers", "cmd_compare"]

@@ -1,0 +1,38 @@
+"""Exporting a program for other tools: `export_glsl` (Shadertoy or GLSL ES 3.0 text).
+
+Sits on top of the pipeline, beside `dirax.program`: it takes the forward graph from the one
+compile path, checks the parameter values and the program's layout size, and hands them to the
+GLSL backend (`dirax.backends.glsl_shader`). Components removed with `program.without(...)`
+are not in the graph, so they do not appear in the shader.
+"""
+
+from __future__ import annotations
+
+from dirax.backends.glsl_shader import print_shader, uniform_values
+from dirax.compile import compile_graph
+from dirax.dsl.params import resolve
+from dirax.errors import check_seed
+
+
+def _layout(program) -> tuple[int, int]:
+    from dirax.shaders import default_size  # the shaders import dirax: load them when asked
+
+    return default_size(program)
+
+
+def export_glsl(program, params=None, flavour: str = "shadertoy", *, seed: int = 0) -> str:
+    """`program` as GLSL source: `flavour="shadertoy"` gives a `mainImage` to paste into
+    Shadertoy with `params` (names left out take defaults) written in as named constants;
+    `"es300"` a GLSL ES 3.0 fragment shader with one uniform per parameter (values from
+    `glsl_uniforms`). The picture fills the canvas at any resolution; edit its `animate`
+    function to animate it. Raises UnsupportedOpError naming every op GLSL cannot print."""
+    values = resolve(program.params, params, program.name)
+    graph = compile_graph(program)
+    return print_shader(graph, _layout(program), values, flavour, check_seed(seed))
+
+
+def glsl_uniforms(program, params=None) -> dict[str, object]:
+    """The uniforms to set for `export_glsl(program, flavour="es300")`: name -> a float, or a
+    tuple of floats for vector and array parameters (iResolution and iTime are the caller's)."""
+    values = resolve(program.params, params, program.name)
+    return uniform_values(compile_graph(program), values)
