@@ -12,7 +12,7 @@ from pathlib import Path
 
 from dirax.errors import DiraxError
 from dirax.loader import load_program
-from dirax.optimize.fit import METHODS
+from dirax.optimize.fit import METHODS, psnr_of_mse
 
 EXIT_INTERRUPTED = 130
 
@@ -29,9 +29,12 @@ def _seconds(value) -> str:
 
 def print_fit(result, out) -> None:
     s = result.success
+    k = result.config.result_supersample
+    w, h = result.config.size
     print(
-        f"best restart {result.best_restart}: MSE {result.mse:.5g} (PSNR {result.psnr:.2f} dB) "
-        f"at {result.config.size[0]}x{result.config.size[1]}",
+        f"best restart {result.best_restart} at {w}x{h}: PSNR {result.psnr:.2f} dB against the "
+        f"target with {k}x{k} samples per pixel (MSE {result.mse:.4g}); "
+        f"{psnr_of_mse(result.mse_1spp):.2f} dB at 1 sample per pixel as fitted",
         file=out,
     )
     print(

@@ -93,7 +93,7 @@ class MethodRun:
             "variant": self.variant,
             "best_mse": self.best_error,
             "psnr_db": psnr_of_mse(self.best_error),
-            "best_mse_clean_render": self.result.mse,
+            "best_mse_clean_render": getattr(self.result, "mse_1spp", self.result.mse),
             "iterations_per_second": self.iterations_per_second,
             "restart_seconds": [float(t) for t in self.total],
             "success": self.result.success,

@@ -53,13 +53,14 @@ class FitConfig:
     checkpoint_seconds: float = 30.0
     multiscale: bool = True  # False: plain full-resolution L2 throughout ("vanilla")
     time_limit: float | None = None  # stop once the loop has run this many seconds
+    result_supersample: int = 4  # samples per pixel and axis of the final result picture
 
     def validate(self) -> FitConfig:
         if self.method not in METHODS:
             raise FitError(f"--method must be one of {', '.join(METHODS)}, got {self.method!r}")
         if self.schedule not in SCHEDULES:
             raise FitError(f"the schedule must be one of {SCHEDULES}, got {self.schedule!r}")
-        for name in ("iters", "restarts", "alternations", "spsa_samples"):
+        for name in ("iters", "restarts", "alternations", "spsa_samples", "result_supersample"):
             value = getattr(self, name)
             if not isinstance(value, (int, np.integer)) or value < 1:
                 raise FitError(f"{name} must be a positive integer, got {value!r}")

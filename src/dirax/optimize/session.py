@@ -53,7 +53,8 @@ class FitResult:
     target: np.ndarray
     config: FitConfig
     best_restart: int
-    mse: float
+    mse: float  # of `image` (config.result_supersample^2 samples per pixel)
+    mse_1spp: float  # the same parameters at one sample per pixel, as the fit saw them
     removed: tuple[str, ...]
     times: np.ndarray
     errors: np.ndarray
@@ -75,6 +76,9 @@ class FitResult:
             "program": self.program.name,
             "best_mse": self.mse,
             "psnr_db": self.psnr if math.isfinite(self.psnr) else None,
+            "result_supersample": self.config.result_supersample,
+            "mse_1spp": self.mse_1spp,
+            "psnr_1spp_db": _finite(psnr_of_mse(self.mse_1spp)),
             "best_restart": self.best_restart,
             "removed_components": list(self.removed),
             "wall_seconds": self.wall_seconds,
@@ -85,6 +89,10 @@ class FitResult:
             "success": self.success,
             "config": self.config.to_json(),
         }
+
+
+def _finite(value: float):
+    return value if math.isfinite(value) else None
 
 
 def target_array(target, size) -> np.ndarray:
@@ -251,25 +259,29 @@ def _result(program, view, objective, state, target, config, threshold, prune, l
     initial = clean_best(space, base_space, state.init_u[best])
     width, height = config.size
 
-    def render(prog, values):
-        return np.asarray(resampled(prog, config.size).render(width, height, values))
+    def render(prog, values, k=1):
+        """prog at the fit size; with k > 1, k x k samples per pixel averaged (a box filter)."""
+        view = resampled(prog, (width * k, height * k))
+        image = np.asarray(view.render(width * k, height * k, values))
+        return image.reshape(height, k, width, k, -1).mean(axis=(1, 3)) if k > 1 else image
 
-    image = render(program, params)
-    mse = float(np.mean((image - target) ** 2))
+    def error(prog, values):
+        return float(np.mean((render(prog, values) - target) ** 2))
+
     removed: tuple[str, ...] = ()
     fitted = program
     if prune and getattr(program, "components", ()):
-        pruned = prune_components(
-            program,
-            params,
-            lambda prog, values: float(np.mean((render(prog, values) - target) ** 2)),
-        )
+        pruned = prune_components(program, params, error)
         removed = tuple(pruned.removed)
         if removed:
             fitted = pruned.program
-            image = render(fitted, params)
-            mse = float(np.mean((image - target) ** 2))
             log(f"pruned components that did not lower the error: {', '.join(removed)}")
+    mse_1spp = error(fitted, params)
+    # the fit samples each pixel once; the result picture is supersampled so that it can be
+    # compared with an antialiased target (its PSNR is reported beside the 1-sample one)
+    k = config.result_supersample
+    image = render(fitted, params, k)
+    mse = float(np.mean((image - target) ** 2))
     history = history_arrays(state)
     times = np.asarray(history["time"], dtype=np.float64).reshape(-1, config.restarts)
     errors = np.asarray(history["mse"], dtype=np.float64).reshape(-1, config.restarts)
@@ -280,11 +292,12 @@ def _result(program, view, objective, state, target, config, threshold, prune, l
         program=fitted,
         params=params,
         image=image,
-        initial=render(program, base_space.to_json(initial)),
+        initial=render(program, base_space.to_json(initial), k),
         target=target,
         config=config,
         best_restart=best,
         mse=mse,
+        mse_1spp=mse_1spp,
         removed=removed,
         times=times,
         errors=errors,
