@@ -1,5 +1,5 @@
 # Two commands set everything up on a fresh machine with Python 3.11 and make:
-#   make demo   renders the built-in ten-ring program to out/demo.png
+#   make demo   fits the ten-ring shader to the bundled five-ring logo (about a minute)
 #   make test   runs the test suite
 PYTHON ?= python3
 VENV := .venv
@@ -15,8 +15,9 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 demo: $(STAMP)
-	@mkdir -p out
-	$(VENV)/bin/dirax render olympic_rings --size 960x640 -o out/demo.png
+	$(VENV)/bin/dirax fit olympic_rings --target examples/targets/olympic_rings.png \
+		--size 240x160 --restarts 4 --iters 400 --out out/demo
+	@echo "demo: out/demo/compare.png shows target | start | fit | difference"
 
 test: $(STAMP)
 	$(PY) -m pytest

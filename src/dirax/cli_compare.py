@@ -7,7 +7,6 @@ folder per method; this module prints the table and where the files went.
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 from dirax.loader import load_program
@@ -56,7 +55,6 @@ def add_compare_parsers(sub) -> None:
         "compare.json and each method's best variant's outputs into --out. --quick runs 2 "
         "step sizes of FD* (no random variables) and SPSA* (1 direction, no random "
         "variables) instead of 10 and 30 variants.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument("shader", metavar="SHADER", help="a built-in name or path/to/file.py[:NAME]")
     p.add_argument("--target", required=True, help="the image to match (PNG or JPEG)")
@@ -64,9 +62,19 @@ def add_compare_parsers(sub) -> None:
     p.add_argument(
         "--size", metavar="WxH", help="render size (default: the target's, at most 480 wide)"
     )
-    p.add_argument("--restarts", type=int, default=16, help="random initialisations")
-    p.add_argument("--iters", type=int, default=2000, help="iterations per restart of ours")
-    p.add_argument("--seed", type=int, default=0, help="seed of initialisations and noise")
+    p.add_argument("--restarts", type=int, default=16, help="random initialisations (default 16)")
+    p.add_argument(
+        "--iters",
+        type=int,
+        default=2000,
+        help="iterations per restart of ours (default 2000)",
+    )
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="seed of initialisations and noise (default 0)",
+    )
     p.add_argument(
         "--methods",
         metavar="A,B,...",
@@ -77,7 +85,7 @@ def add_compare_parsers(sub) -> None:
         type=float,
         default=DEFAULT_BUDGET_FACTOR,
         metavar="F",
-        help="each baseline may run F x ours' loop time",
+        help=f"each baseline may run F x ours' loop time (default {DEFAULT_BUDGET_FACTOR:g})",
     )
     p.add_argument("--quick", action="store_true", help="a reduced variant set (smoke runs)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")

@@ -6,7 +6,6 @@ Part of the command line (`dirax.cli` registers these parsers); the work is done
 
 from __future__ import annotations
 
-import argparse
 import math
 from pathlib import Path
 
@@ -91,7 +90,6 @@ def add_fit_parsers(sub) -> None:
         "random restarts batched with jax.vmap, gradients by Aδ (default). Writes params.json, "
         "result.png, compare.png, convergence.png, history.csv and summary.json into --out; "
         "Ctrl-C leaves a checkpoint that --resume continues.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument("shader", metavar="SHADER", help="a built-in name or path/to/file.py[:NAME]")
     p.add_argument("--target", required=True, help="the image to match (PNG or JPEG)")
@@ -99,16 +97,35 @@ def add_fit_parsers(sub) -> None:
     p.add_argument(
         "--size", metavar="WxH", help="render size (default: the target's, at most 480 wide)"
     )
-    p.add_argument("--iters", type=int, default=2000, help="iterations per restart")
-    p.add_argument("--restarts", type=int, default=16, help="random initialisations")
-    p.add_argument("--seed", type=int, default=0, help="seed of initialisations and noise")
-    p.add_argument("--method", choices=METHODS, default="adelta", help="gradient method")
+    p.add_argument("--iters", type=int, default=2000, help="iterations per restart (default 2000)")
+    p.add_argument(
+        "--restarts",
+        type=int,
+        default=16,
+        help="random initialisations, run as one batch (default 16)",
+    )
+    p.add_argument(
+        "--seed", type=int, default=0, help="seed of initialisations and noise (default 0)"
+    )
+    p.add_argument(
+        "--method", choices=METHODS, default="adelta", help="gradient method (default adelta)"
+    )
     p.add_argument(
         "--no-random", action="store_true", help="no random variables on Dirac parameters"
     )
     p.add_argument("--no-prune", action="store_true", help="keep every component")
-    p.add_argument("--lr", type=float, default=0.01, help="Adam learning rate (normalised)")
-    p.add_argument("--schedule", choices=("constant", "cosine"), default="constant")
+    p.add_argument(
+        "--lr",
+        type=float,
+        default=0.01,
+        help="Adam learning rate, in units of each parameter's scale (default 0.01)",
+    )
+    p.add_argument(
+        "--schedule",
+        choices=("constant", "cosine"),
+        default="constant",
+        help="learning-rate schedule (default constant; cosine decays to 1%% over --iters)",
+    )
     p.add_argument("--resume", metavar="DIR", help="continue the fit checkpointed in DIR")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=cmd_fit)
