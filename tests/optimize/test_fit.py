@@ -28,8 +28,10 @@ def test_every_method_lowers_the_error(target, method):
     result = fit(
         circle, target, restarts=3, iters=300, seed=3, method=method, progress=False, **extra
     )
-    first = np.nanmax(result.errors[0])
-    assert result.mse < 0.5 * first, (method, result.mse, first)
+    # each restart's best clean error against its start, averaged over the restarts
+    gain = np.mean(np.nanmin(result.errors, axis=0) / result.errors[0])
+    assert gain < 0.75, (method, gain)
+    assert result.mse_1spp == pytest.approx(np.nanmin(result.errors), rel=1e-4)
     assert result.errors.shape == result.times.shape == (len(result.history["iteration"]), 3)
     assert np.all(np.diff(result.times[:, 0][np.isfinite(result.times[:, 0])]) >= 0)
 

@@ -27,7 +27,7 @@ from dirax.errors import FitError, check_seed
 from dirax.jax_api import jax_function
 from dirax.optimize.loss import MultiscaleLoss, stage_length, stage_weights
 from dirax.optimize.space import ParamSpace, resampled
-from dirax.random_variables import with_random_variables
+from dirax.random_variables import SCALE_SUFFIX, with_random_variables
 
 METHODS = ("adelta", "ad", "fd", "spsa")
 SCHEDULES = ("constant", "cosine")
@@ -102,6 +102,9 @@ class Objective:
         if config.schedule == "cosine":
             schedule = optax.cosine_decay_schedule(config.learning_rate, config.iters, 0.01)
         self.optimizer = optax.adam(schedule)
+        # noise scales of random variables: zeroed to judge a restart by its clean picture
+        self.noise = jnp.asarray([n.endswith(SCALE_SUFFIX) for n in self.space.names])
+        self.has_noise = bool(np.any(np.asarray(self.noise)))
         self.step = jax.jit(jax.vmap(self._step, in_axes=(0, 0, 0, None, 0, 0)))
         self.evaluate = jax.jit(jax.vmap(self._evaluate, in_axes=(0, None, 0)))
 
@@ -130,15 +133,23 @@ class Objective:
         grad = slopes @ directions if method == "fd" else slopes @ directions / n
         return value, grad
 
+    def _clean_mse(self, u, seed):
+        """Full-resolution MSE of u rendered without random-variable noise (scales 0)."""
+        return self.loss.terms(self.image(jnp.where(self.noise, 0.0, u), seed))[-1]
+
     def _step(self, u, opt_state, active, weights, seed, key):
-        (loss, mse), grad = self._gradient(u, weights, seed, key)
+        (loss, noisy), grad = self._gradient(u, weights, seed, key)
+        # one extra forward render (~1/80 of an Aδ step) so that bests and successes are
+        # judged on the picture the fit returns, not on a noisy one (the dissertation records
+        # the noisy error; with large noise scales that makes the success threshold vacuous)
+        mse = self._clean_mse(u, seed) if self.has_noise else noisy
         updates, new_state = self.optimizer.update(grad, opt_state, u)
         new_u = jnp.clip(u + updates, self.u_lo, self.u_hi)
         finite = jnp.isfinite(loss) & jnp.all(jnp.isfinite(grad)) & jnp.all(jnp.isfinite(new_u))
         keep = active & finite
         u = jnp.where(keep, new_u, u)
         opt_state = jax.tree.map(lambda a, b: jnp.where(keep, a, b), new_state, opt_state)
-        return u, opt_state, loss, mse, finite
+        return u, opt_state, loss, mse, noisy, finite
 
 
 @dataclass
@@ -148,7 +159,7 @@ class FitState:
     u: np.ndarray  # (R, n) current normalised parameters
     init_u: np.ndarray  # (R, n) where each restart started
     opt_leaves: list  # Adam state, flattened
-    best_u: np.ndarray  # (R, n) best parameters seen (by recorded full-resolution MSE)
+    best_u: np.ndarray  # (R, n) best parameters seen (by clean full-resolution MSE)
     best_mse: np.ndarray  # (R,)
     status: np.ndarray  # (R,) 0 running, 1 stalled, 2 dropped (non-finite)
     stale_stages: np.ndarray  # (R,) stages in a row without a new best
@@ -165,7 +176,7 @@ class FitState:
     RUNNING, STALLED, DROPPED = 0, 1, 2
 
 
-HISTORY_KEYS = ("iteration", "stage", "time", "loss", "mse", "running")
+HISTORY_KEYS = ("iteration", "stage", "time", "loss", "mse", "noisy_mse", "running")
 
 
 def initial_state(objective: Objective, inits: np.ndarray) -> FitState:
@@ -240,12 +251,13 @@ def run_loop(
             keys = jax.random.split(jax.random.fold_in(key, state.iteration), config.restarts)
             u_before = u
             start = time.perf_counter()
-            u, opt_state, loss, mse, finite = step(
+            u, opt_state, loss, mse, noisy, finite = step(
                 u, opt_state, jnp.asarray(running), weights, seeds, keys
             )
             loss, mse, finite = np.asarray(loss), np.asarray(mse), np.asarray(finite)
+            noisy = np.asarray(noisy)
             elapsed = time.perf_counter() - start
-            _record(state, objective, u_before, loss, mse, finite, running, elapsed, log)
+            _record(state, u_before, (loss, mse, noisy), finite, running, elapsed, log)
             state.iteration += 1
             state.stage_iter += 1
             if state.stage_iter >= length or state.stage_since >= patience:
@@ -290,8 +302,11 @@ def compile_step(objective: Objective, state: FitState, log=None):
     return compiled
 
 
-def _record(state, objective, u_before, loss, mse, finite, running, elapsed, log):
-    """Book-keeping after one batched step: clocks, bests, dropped restarts, history."""
+def _record(state, u_before, values, finite, running, elapsed, log):
+    """Book-keeping after one batched step: clocks, bests, dropped restarts, history.
+    `values` = (staged loss, clean MSE, noisy MSE) per restart, of the parameters before the
+    update."""
+    loss, mse, noisy = values
     share = elapsed / max(1, running.sum())
     state.clock[running] += share
     state.wall += elapsed
@@ -320,6 +335,7 @@ def _record(state, objective, u_before, loss, mse, finite, running, elapsed, log
     h["time"].append(np.where(running, state.clock, np.nan))
     h["loss"].append(np.where(running, loss, np.nan))
     h["mse"].append(np.where(running, mse, np.nan))
+    h["noisy_mse"].append(np.where(running, noisy, np.nan))
     h["running"].append(running.copy())
 
 

@@ -48,12 +48,14 @@ def compare_image(target, initial, result) -> np.ndarray:
 
 
 def write_history(path, history: dict) -> None:
-    """One row per (iteration, running restart): time, stage, staged loss, full-res MSE."""
+    """One row per (iteration, running restart): time, stage, staged loss, full-resolution
+    MSE of the clean render and of the noisy one the gradient saw (equal without random
+    variables)."""
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "w", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle)
-        writer.writerow(["iteration", "restart", "time_s", "stage", "loss", "mse"])
+        writer.writerow(["iteration", "restart", "time_s", "stage", "loss", "mse", "noisy_mse"])
         for row, it in enumerate(history["iteration"]):
             running = history["running"][row]
             for r in np.flatnonzero(running):
@@ -65,6 +67,7 @@ def write_history(path, history: dict) -> None:
                         int(history["stage"][row]),
                         f"{history['loss'][row][r]:.6g}",
                         f"{history['mse'][row][r]:.6g}",
+                        f"{history['noisy_mse'][row][r]:.6g}",
                     ]
                 )
     os.replace(tmp, path)
