@@ -57,10 +57,12 @@ def main() -> None:
     parser.add_argument("--iters", type=int, default=500)
     parser.add_argument("--budget-factor", type=float, default=3.0)
     parser.add_argument("--full", action="store_true", help="all 10 FD* and 30 SPSA* variants")
+    parser.add_argument("--methods", help="comma-separated subset (default: all)")
     parser.add_argument("--out", default="out/bench-compare")
     parser.add_argument("--write-results", action="store_true")
     args = parser.parse_args()
     sections = []
+    methods = f", methods {args.methods}" if args.methods else ""
     for name in args.shaders:
         target, size = CASES[name]
         start = time.perf_counter()
@@ -73,6 +75,7 @@ def main() -> None:
             out=f"{args.out}/{name}",
             budget_factor=args.budget_factor,
             quick=not args.full,
+            methods=args.methods,
         )
         elapsed = time.perf_counter() - start
         median_ratio, expected_ratio = ratios(result)
@@ -82,7 +85,8 @@ def main() -> None:
         sections.append(
             f"### {name} ({size[0]}x{size[1]}, {args.restarts} restarts, {args.iters} "
             f"iterations, budget {args.budget_factor:g}x ours = {result.budget_seconds:.0f} s, "
-            f"{'full' if args.full else 'quick'} variant sets; whole run {elapsed:.0f} s)\n\n"
+            f"{'full' if args.full else 'quick'} variant sets{methods}; whole run {elapsed:.0f} s)"
+            "\n\n"
             f"{text}\n\n"
             f"Best baseline / ours: median success time {median_ratio}, expected time to "
             f"success {expected_ratio} (goal: >= 10x). Ours here: median "
@@ -91,9 +95,9 @@ def main() -> None:
             f"{paper_median} s and {paper_expected} s (100 restarts, full resolution)."
         )
         print(sections[-1], flush=True)
-    body = "\n\n".join([f"Machine: {common.machine_line()}", *sections])
-    if args.write_results:
-        common.update_section("fit_compare", body)
+        if args.write_results:  # one section per shader, so shaders can be rerun alone
+            body = f"Machine: {common.machine_line()}\n\n{sections[-1]}"
+            common.update_section(f"fit_compare_{name}", body)
 
 
 def _s(value) -> str:
