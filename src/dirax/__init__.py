@@ -54,6 +54,7 @@ from dirax.optimize import metrics
 from dirax.optimize.session import FitInterrupted, FitResult, fit
 from dirax.program import Program, program
 from dirax.random_variables import clean_params, with_random_variables
+from dirax.smoothing import smooth
 
 
 def jax_function(program, width=None, height=None, method="ad", *, shape=None, seed=0):
@@ -111,6 +112,7 @@ __all__ = [
     "select",
     "sign",
     "sin",
+    "smooth",
     "smoothstep",
     "sqrt",
     "step",

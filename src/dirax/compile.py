@@ -15,9 +15,10 @@ from dirax.ir.printer import dump as dump_text
 from dirax.ir.verify import verify
 from dirax.transforms.ad import ad_transform
 from dirax.transforms.adelta import adelta_transform
+from dirax.transforms.smooth import smooth_transform
 
 # transform name -> IR -> IR function; later transforms (smooth, trace) add entries
-TRANSFORMS = {"ad": ad_transform, "adelta": adelta_transform}
+TRANSFORMS = {"ad": ad_transform, "adelta": adelta_transform, "smooth": smooth_transform}
 
 
 def _maybe_dump(dump: bool | set[str], name: str, graph: Graph) -> None:

@@ -47,6 +47,10 @@ class GradientError(DiraxError):
     """A gradient was asked for in a way that cannot work (unknown method, bad step, ...)."""
 
 
+class SmoothingError(DiraxError):
+    """A smoothing request cannot work (σ <= 0, an unknown rule, rules for missing nodes)."""
+
+
 def warn_user(message: str, category: type[Warning]) -> None:
     """Warn, attributing the warning to the first stack frame outside the dirax package."""
     import os

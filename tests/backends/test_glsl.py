@@ -31,6 +31,7 @@ from dirax.backends.glsl_shader import (
     print_shader,
     wrap_shadertoy,
 )
+from dirax.dsl.values import unary
 from dirax.errors import DiraxError, UnsupportedOpError
 from dirax.export import export_glsl, glsl_uniforms
 from dirax.ir.ops import Op
@@ -234,6 +235,7 @@ OP_CASES = {
     Op.COS: lambda u, v: dx.cos(v * 5.0),
     Op.TAN: lambda u, v: dx.tan(u * 0.4),
     Op.ATAN2: lambda u, v: dx.atan2(v, u),
+    Op.ERF: lambda u, v: unary(Op.ERF, u),  # no DSL function: the smoothing transform emits it
     Op.MIN: lambda u, v: dx.min(u, v),
     Op.MAX: lambda u, v: dx.max(u, v),
     Op.ABS: lambda u, v: dx.abs(u),

@@ -51,6 +51,7 @@ RECORDS = {
     Op.COS: ([ANY], lambda b, a: b.node(Op.COS, a), 1e-6),
     Op.TAN: ([SMALL], lambda b, a: b.node(Op.TAN, a), 1e-5),
     Op.ATAN2: ([ANY, ANY], lambda b, a, c: b.node(Op.ATAN2, a, c), 1e-6),
+    Op.ERF: ([ANY], lambda b, a: b.node(Op.ERF, a), 1e-6),
     Op.MIN: ([ANY, ANY], lambda b, a, c: b.node(Op.MIN, a, c), 1e-6),
     Op.MAX: ([ANY, ANY], lambda b, a, c: b.node(Op.MAX, a, c), 1e-6),
     Op.ABS: ([ANY], lambda b, a: b.node(Op.ABS, a), 1e-6),

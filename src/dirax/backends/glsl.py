@@ -56,6 +56,7 @@ CODE_FOR_OP: dict[Op, str] = {
     Op.COS: "cos({0})",
     Op.TAN: "tan({0})",
     Op.ATAN2: "dx_atan2({0}, {1})",
+    Op.ERF: "dx_erf({0})",
     Op.MIN: "min({0}, {1})",
     Op.MAX: "max({0}, {1})",
     Op.ABS: "abs({0})",
@@ -116,6 +117,13 @@ float dx_atan2(float y, float x) {
     if (x != 0.0 || y != 0.0) return atan(y, x);
     float s = (floatBitsToUint(y) >> 31u) != 0u ? -1.0 : 1.0;
     return (floatBitsToUint(x) >> 31u) != 0u ? s * 3.14159265358979 : s * 0.0;
+}""",
+    "dx_erf": """// erf by Abramowitz & Stegun 7.1.26 (|error| < 1.5e-7, float32 precision)
+float dx_erf(float x) {
+    float t = 1.0 / (1.0 + 0.3275911 * abs(x));
+    float p = t * (0.254829592 + t * (-0.284496736 + t * (1.421413741
+        + t * (-1.453152027 + t * 1.061405429))));
+    return sign(x) * (1.0 - p * exp(-x * x));
 }""",
     "dx_random": _FMIX
     + f"""

@@ -40,6 +40,7 @@ class Op(Enum):
     COS = auto()
     TAN = auto()
     ATAN2 = auto()  # atan2(y, x)
+    ERF = auto()  # the error function (2/sqrt(pi)) int_0^x exp(-t^2) dt; smoothing needs it
 
     # continuous but only C0: kinks, differentiated like AD everywhere
     MIN = auto()
@@ -74,7 +75,20 @@ class Op(Enum):
 LEAF = frozenset({Op.CONST, Op.AXIS, Op.PARAM, Op.RANDOM, Op.INPUT})
 # Unary float -> float ops.
 UNARY = frozenset(
-    {Op.NEG, Op.SQRT, Op.EXP, Op.LOG, Op.SIN, Op.COS, Op.TAN, Op.ABS, Op.FLOOR, Op.FRACT, Op.SIGN}
+    {
+        Op.NEG,
+        Op.SQRT,
+        Op.EXP,
+        Op.LOG,
+        Op.SIN,
+        Op.COS,
+        Op.TAN,
+        Op.ERF,
+        Op.ABS,
+        Op.FLOOR,
+        Op.FRACT,
+        Op.SIGN,
+    }
 )
 # Binary float x float -> float ops.
 BINARY = frozenset({Op.ADD, Op.SUB, Op.MUL, Op.DIV, Op.POW, Op.ATAN2, Op.MIN, Op.MAX, Op.MOD})
@@ -109,6 +123,7 @@ SMOOTH = frozenset(
         Op.COS,
         Op.TAN,
         Op.ATAN2,
+        Op.ERF,
     }
 )
 

@@ -20,6 +20,15 @@ def pointwise_table(xp) -> dict:
     def fract(x):
         return x - xp.floor(x)
 
+    def erf(x):
+        # numpy has no erf of its own: scipy's for numpy, jax.lax's for jax.numpy (both are
+        # accurate to the float precision)
+        if xp is np:
+            from scipy.special import erf as erf_impl
+        else:
+            from jax.lax import erf as erf_impl
+        return erf_impl(x)
+
     def mod(a, b):
         # GLSL's mod: the result has the sign of b.
         return a - b * xp.floor(a / b)
@@ -38,6 +47,7 @@ def pointwise_table(xp) -> dict:
         Op.COS: xp.cos,
         Op.TAN: xp.tan,
         Op.ATAN2: xp.arctan2,
+        Op.ERF: erf,
         Op.MIN: xp.minimum,
         Op.MAX: xp.maximum,
         Op.ABS: xp.abs,

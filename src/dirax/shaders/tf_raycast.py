@@ -193,3 +193,9 @@ def tf_raycast(x, y, p):
 
 tf_raycast.default_size = SIZE
 tf_raycast.init_ranges = init_ranges()
+# natural scales (the dissertation's args_range of 0.5 for this shader): Adam steps and the
+# random-variable jitter are measured in these units, not in the wide declared ranges
+tf_raycast.param_scales = {
+    name: (1.0 if name in ("ambient", "diffuse") else 0.5 * SCALE if name == "scale" else 0.5)
+    for name in PARAMS
+}

@@ -87,6 +87,13 @@ def _tan(ctx, node, adj):
     return (ctx.mul(adj, ctx.add(ctx.const(1.0), ctx.mul(t, t))),)
 
 
+# d erf(x) = (2 / sqrt(pi)) exp(-x^2) dx
+def _erf(ctx, node, adj):
+    x = ctx.of(node.src[0])
+    bell = ctx.b.node(Op.EXP, ctx.neg(ctx.mul(x, x)))
+    return (ctx.mul(adj, ctx.mul(ctx.const(1.1283791670955126), bell)),)
+
+
 # d atan2(y, x) = (x dy - y dx) / (x^2 + y^2)
 def _atan2(ctx, node, adj):
     y, x = (ctx.of(s) for s in node.src)
@@ -154,6 +161,7 @@ VJP_RULES = {
     Op.COS: _cos,
     Op.TAN: _tan,
     Op.ATAN2: _atan2,
+    Op.ERF: _erf,
     Op.MIN: _min,
     Op.MAX: _max,
     Op.ABS: _abs,

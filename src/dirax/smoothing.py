@@ -1,0 +1,168 @@
+"""`dx.smooth(program)`: a program's bandlimited version, rendered like any program.
+
+Sits on top of the pipeline, beside `program.py`: it gets the traced graph from
+`compile.compile_graph`, runs the smoothing transform (`transforms.smooth`) with the user's
+options, and hands the result to a backend. One sample per pixel gives the program convolved
+with a Gaussian of std `sigma` (pixels) along its axes, approximately (spec ch. 5).
+
+The constant-ρ mode (§2.1.4, Eq. 5.12) needs a sampling pass before the transform: the
+original program is evaluated on a 64 x 64 grid spread uniformly over the requested image
+(or signal) and the correlation of the operands of every binary node is measured there. That
+pass depends on the grid size and the parameters, so it runs per render (and is cached).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from dirax.backends import get_backend
+from dirax.backends.grid import Grid
+from dirax.backends.numpy_ref import evaluate_region
+from dirax.compile import compile_graph
+from dirax.dsl.params import resolve
+from dirax.errors import DiraxError, SmoothingError, check_seed
+from dirax.ir.graph import Graph, copy_into
+from dirax.ir.node import GraphBuilder
+from dirax.ir.ops import BINARY, COMPARISON, DType, Op
+from dirax.ir.verify import verify
+from dirax.program import Program, _grid_shape, stack_channels
+from dirax.transforms.smooth import SmoothOptions, smooth_transform
+from dirax.transforms.smooth.transform import NodeRule, parse_rule
+
+RHO_SAMPLES_PER_AXIS = 64  # the constant-ρ pass samples 64^k points over the domain
+
+
+class SmoothedProgram:
+    """A program's smoothed version: `render` like `Program.render`, one sample per pixel."""
+
+    def __init__(self, program: Program, options: SmoothOptions):
+        self.program = program
+        self.options = options
+        self.name = f"{program.name}.smooth"
+        self.axes = program.axes
+        self.params = program.params
+        self.output_size = program.output_size
+        self._graphs: dict[tuple, Graph] = {}
+        self._base = compile_graph(program)
+        self._needs_rho_pass = self._uses_constant_rho()
+        if not self._needs_rho_pass:
+            self._graphs[()] = smooth_transform(self._base, options)
+
+    def _uses_constant_rho(self) -> bool:
+        default = parse_rule(self.options.rule, NodeRule(rho=self.options.rho))
+        if default.rho == "constant":
+            return True
+        return any(parse_rule(r, default).rho == "constant" for r in self.options.rules.values())
+
+    def graph(self, dims=None, params=None) -> Graph:
+        """The smoothed IR (for the constant-ρ mode: the one for this grid and parameters)."""
+        if not self._needs_rho_pass:
+            return self._graphs[()]
+        if dims is None:
+            raise DiraxError("the constant-rho mode needs the grid size: use render() or pass dims")
+        values = resolve(self.params, params, self.program.name)
+        key = (tuple(dims), tuple((k, tuple(np.ravel(v))) for k, v in sorted(values.items())))
+        if key not in self._graphs:
+            table = constant_rho(self._base, tuple(dims), values)
+            options = replace(self.options, rho_table=table)
+            self._graphs[key] = smooth_transform(self._base, options)
+        return self._graphs[key]
+
+    def evaluate(self, shape, params=None, backend="jax", seed=0, check=False, dtype=None):
+        graph = self.graph(shape, params)
+        values = resolve(self.params, params, self.program.name)
+        module = get_backend(backend)
+        options = {"dtype": np.dtype(dtype)} if dtype is not None and backend == "numpy" else {}
+        if dtype is not None and backend != "numpy" and np.dtype(dtype) != np.float32:
+            raise DiraxError("the jax backend runs float32; use backend='numpy' for float64")
+        result = module.evaluate(
+            graph, tuple(shape), values, seed=check_seed(seed), check=check, **options
+        )
+        return stack_channels(result.fields, self.output_size)
+
+    def render(
+        self,
+        width=None,
+        height=None,
+        params=None,
+        *,
+        shape=None,
+        backend="jax",
+        seed=0,
+        check=False,
+        dtype=None,
+    ) -> np.ndarray:
+        """The bandlimited image, laid out like `Program.render` ((H, W) or (H, W, C)).
+
+        `seed` picks the per-pixel random numbers of MC-smoothed nodes (same seed, same image).
+        """
+        dims = _grid_shape(self.program, width, height, shape)
+        return self.evaluate(dims, params, backend, seed, check, dtype)
+
+    def __repr__(self) -> str:
+        o = self.options
+        return f"SmoothedProgram({self.program.name!r}, sigma={o.sigma}, rule={o.rule!r})"
+
+
+def smooth(program, sigma=0.5, rule="gaussian", rules=None, *, samples=8, rho="zero"):
+    """`program` convolved with a Gaussian of std `sigma` along its axes (antialiasing).
+
+    rule: "gaussian" (adaptive Gaussian, the default), "dorn", "none", "mc" or "mc:n" with
+    n in {2, 4, 8, 16, 32}; `rules` overrides it per node (keys: node ids of
+    `dx.compile_graph(program)`, or Ops) with the same names. `rho` is the correlation mode of
+    binary nodes: "zero", "constant" (measured by sampling the program) or "affine"
+    (from derivatives along the axes). Returns a `SmoothedProgram`; call `.render(w, h)`.
+    """
+    if not isinstance(program, Program):
+        raise SmoothingError(f"dx.smooth takes a dirax program, got {type(program).__name__}")
+    if rules is not None and not hasattr(rules, "items"):
+        raise SmoothingError(f"rules maps node ids (or Ops) to rule names, got {rules!r}")
+    options = SmoothOptions(sigma=sigma, rule=rule, samples=samples, rho=rho, rules=rules or {})
+    return SmoothedProgram(program, options)
+
+
+def constant_rho(graph: Graph, dims: tuple[int, ...], params: dict) -> dict[int, float]:
+    """Eq. 5.12: per binary node, the sample correlation of its two operands over a grid of
+    RHO_SAMPLES_PER_AXIS points per axis spread uniformly over the domain [0, dims)."""
+    n = RHO_SAMPLES_PER_AXIS
+    b = GraphBuilder()
+
+    def spread(node):  # sample i of the small grid sits at coordinate (i + 0.5) dims / n
+        if node.op is not Op.AXIS:
+            return None
+        return b.node(Op.MUL, b.leaf(Op.AXIS, node.arg), b.const(dims[node.arg] / n))
+
+    new = copy_into(b, graph, spread)
+    pairs = [
+        node
+        for node in graph.nodes
+        if (node.op in BINARY or node.op in COMPARISON)
+        and all(s.dtype is DType.FLOAT for s in node.src)
+        and node.src[0] is not node.src[1]
+    ]
+    if not pairs:
+        return {}
+    wanted = sorted({s.id for node in pairs for s in node.src})
+    probe = verify(
+        Graph(
+            "rho_probe",
+            tuple(new[i] for i in wanted),
+            graph.axes,
+            graph.params,
+            inputs=graph.inputs,
+        )
+    )
+    flat = {k: np.asarray(v, dtype=np.float64).reshape(-1) for k, v in params.items()}
+    outs, _ = evaluate_region(probe, Grid((n,) * len(graph.axes)), flat, dtype=np.float64)
+    values = {i: np.ravel(v) for i, v in zip(wanted, outs, strict=True)}
+    table = {}
+    with np.errstate(all="ignore"):
+        for node in pairs:
+            a, c = values[node.src[0].id], values[node.src[1].id]
+            ok = np.isfinite(a) & np.isfinite(c)
+            a, c = a[ok] - np.mean(a[ok]), c[ok] - np.mean(c[ok])
+            den = np.sqrt(np.sum(a * a) * np.sum(c * c))
+            table[node.id] = float(np.clip(np.sum(a * c) / den, -1.0, 1.0)) if den > 0 else 0.0
+    return table
