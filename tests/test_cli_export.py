@@ -87,7 +87,7 @@ def test_shader_file_with_default_or_given_params(tmp_path):
     [
         (["{tmp}/nothing", "--glsl"], ProgramLoadError, "the fit result folder .* does not exist"),
         (["{tmp}", "--glsl"], ParamError, "has no params.json"),
-        (["circle"], DiraxError, "choose the format, e.g. --glsl"),
+        (["circle"], DiraxError, "choose one format"),
         (["circle", "--glsl", "-o", "{tmp}/no/such/dir/x.glsl"], DiraxError, "does not exist"),
         (["nosuch.py", "--glsl"], ProgramLoadError, "does not exist"),
         (["circle", "--glsl", "--program", "ring"], DiraxError, "not one"),
@@ -146,3 +146,12 @@ def test_exported_file_compiles(tmp_path, name):
     export(name, "--glsl", "--flavour", "es300", "-o", path)
     done = subprocess.run([tool, "-S", "frag", str(path)], capture_output=True, text=True)
     assert done.returncode == 0, done.stdout
+
+
+def test_export_gif_needs_a_sequence_folder(tmp_path, capsys):
+    from dirax.cli import main
+
+    assert main(["export", str(tmp_path), "--gif", "-o", str(tmp_path / "a.gif")]) == 2
+    assert "sequence.json" in capsys.readouterr().err
+    assert main(["export", "circle", "--glsl", "--gif"]) == 2
+    assert "choose one format" in capsys.readouterr().err

@@ -21,6 +21,7 @@ from dirax import NonFiniteWarning, ParamRangeWarning
 from dirax.cli_compare import add_compare_parsers
 from dirax.cli_export import add_export_parsers
 from dirax.cli_fit import add_fit_parsers
+from dirax.cli_sequence import add_sequence_parsers
 from dirax.cli_view import add_view_parsers
 from dirax.errors import DiraxError, ParamError
 from dirax.loader import load_program
@@ -380,6 +381,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_compare_parsers(sub)
     add_export_parsers(sub)
     add_view_parsers(sub)
+    add_sequence_parsers(sub)
     return parser
 
 

@@ -114,8 +114,13 @@ def _output_path(text: str | None, program) -> Path | None:
 def cmd_export(args, out) -> int:
     from dirax.export import export_glsl
 
-    if not args.glsl:
-        raise DiraxError("dirax export: choose the format, e.g. --glsl (GLSL source)")
+    if args.glsl == args.gif:
+        raise DiraxError(
+            "dirax export: choose one format: --glsl (GLSL source) or --gif (the animation "
+            "of a dirax fit-sequence folder)"
+        )
+    if args.gif:
+        return _export_gif(args, out)
     program, params, origin = load_source(args.source, args.program, args.params)
     path = _output_path(args.output, program)
     try:
@@ -131,6 +136,23 @@ def cmd_export(args, out) -> int:
         raise DiraxError(f"cannot write {str(path)!r}: {error}") from None
     removed = f", without {', '.join(sorted(program.removed))}" if program.removed else ""
     print(f"wrote {path} ({args.flavour} GLSL of {program.name}{removed})", file=out)
+    return 0
+
+
+def _export_gif(args, out) -> int:
+    """A fit-sequence folder -> a GIF of keyframes and interpolated in-between frames."""
+    from dirax.optimize.animate import write_gif
+
+    folder = Path(args.source)
+    if not (folder / "sequence.json").is_file():
+        raise DiraxError(
+            f"--gif exports a `dirax fit-sequence` result; {str(folder)!r} has no sequence.json"
+        )
+    path = Path(args.output or f"{folder.name}.gif")
+    if not path.parent.is_dir():
+        raise DiraxError(f"cannot write {str(path)!r}: the folder {str(path.parent)!r} is missing")
+    write_gif(folder, path, fps=args.fps, frames_per_key=args.frames_per_key)
+    print(f"wrote {path} (animation of {folder})", file=out)
     return 0
 
 
@@ -150,7 +172,19 @@ def add_export_parsers(sub) -> None:
         metavar="SOURCE",
         help="a fit result folder (dirax fit --out), a built-in name or path/to/file.py[:NAME]",
     )
-    p.add_argument("--glsl", action="store_true", help="write GLSL source (the only format yet)")
+    p.add_argument("--glsl", action="store_true", help="write GLSL source")
+    p.add_argument(
+        "--gif",
+        action="store_true",
+        help="write the animation of a fit-sequence folder (keyframes and in-betweens)",
+    )
+    p.add_argument("--fps", type=float, default=12.0, help="GIF frames per second (default 12)")
+    p.add_argument(
+        "--frames-per-key",
+        type=int,
+        default=8,
+        help="GIF frames from one keyframe to the next (default 8)",
+    )
     p.add_argument(
         "--flavour",
         choices=FLAVOURS,

@@ -83,6 +83,8 @@ def test_bad_settings_are_clear_errors(target):
         fit(circle, target, restarts=0, progress=False)
     with pytest.raises(FitError, match="method"):
         fit(circle, target, method="newton", progress=False)
+    with pytest.raises(FitError, match="unknown options \\['lr'\\]"):
+        fit(circle, target, lr=0.1, progress=False)
     with pytest.raises(FitError, match="learning rate"):
         FitConfig(size=SIZE, learning_rate=0.0).validate()
 

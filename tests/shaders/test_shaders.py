@@ -46,6 +46,7 @@ def test_registry_names_every_builtin():
         "olympic_rings_5",
         "celtic_knot",
         "tf_raycast",
+        "rope",
     }
     for name, program in BUILTINS.items():
         assert isinstance(program, dx.Program)

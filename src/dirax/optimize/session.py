@@ -5,6 +5,7 @@ batched loop), `optimize.checkpoint` and `optimize.report`; `dirax fit` is a thi
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 import signal
@@ -164,6 +165,7 @@ def fit(
     prune: bool = True,
     progress: bool = True,
     threshold: float | None = None,
+    init=None,
     **options,
 ) -> FitResult:
     """Fit `program`'s parameters to `target` (an image path or an (H, W, 3) array in [0, 1]).
@@ -172,6 +174,9 @@ def fit(
     `restarts` random initialisations run as one vmapped batch for up to `iters` iterations.
     With `out`, outputs and checkpoints go there; `resume=True` continues from out's
     checkpoint. `threshold` sets the success threshold (default 2x the best error found).
+    `init` starts the restarts from given values instead of random draws: a dict name ->
+    value (names may include noise scales `<name>__scale`; names left out are drawn) or a
+    list of dicts, cycled over the restarts, repeats perturbed (`ParamSpace.inits_from`).
     Other keyword options go to `FitConfig` (learning_rate, schedule, fd_step, ...).
     """
     if not program.params:
@@ -182,6 +187,10 @@ def fit(
     size = (target.shape[1], target.shape[0])
     if isinstance(restarts, (int, np.integer)) and restarts < 1:
         raise FitError(f"restarts must be at least 1, got {restarts}")
+    known = {f.name for f in dataclasses.fields(FitConfig)} - {"size"}
+    unknown = sorted(set(options) - known)
+    if unknown:
+        raise FitError(f"fit() got unknown options {unknown}; valid options: {sorted(known)}")
     config = FitConfig(
         size=size,
         iters=iters,
@@ -198,7 +207,11 @@ def fit(
         state = checkpoint.load(out, fingerprint)
     else:
         rng = np.random.default_rng(config.seed)
-        state = initial_state(objective, objective.space.random_inits(config.restarts, rng))
+        if init is None:
+            inits = objective.space.random_inits(config.restarts, rng)
+        else:
+            inits = objective.space.inits_from(init, config.restarts, rng)
+        state = initial_state(objective, inits)
     bar = None
 
     def log(message):

@@ -16,8 +16,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from dirax.dsl.params import param
+from dirax.errors import FitError
 from dirax.program import Program
 from dirax.random_variables import PARAM_ATTRIBUTES, SCALE_SUFFIX, param_scale
+
+INIT_JITTER = 0.02  # perturbation of repeated `init` starts, in normalised units (x scale)
 
 
 def layout_size(program) -> tuple[int, int]:
@@ -122,6 +125,47 @@ class ParamSpace:
         out = np.tile(lo, (count, 1))
         out[:, drawn] += (hi - lo)[drawn] * rng.uniform(size=(count, int(drawn.sum())))
         return out
+
+    def inits_from(self, init, count: int, rng: np.random.Generator, jitter=INIT_JITTER):
+        """(count, size) starting points from given parameter values (`dx.fit(init=...)`).
+
+        `init` is a dict name -> value or a list of such dicts; restart i starts from
+        `init[i % len(init)]`, exactly for the first pass over the list and perturbed (Gaussian,
+        `jitter` in normalised units, i.e. times each component's scale) for the repeats.
+        Names a dict leaves out are drawn as in `random_inits`; noise scales of a program
+        without random variables are ignored. Raises FitError on unknown
+        names, wrong sizes or non-finite values."""
+        dicts = [init] if isinstance(init, dict) else list(init)
+        if not dicts or not all(isinstance(d, dict) for d in dicts):
+            raise FitError("init must be a dict of parameter values or a non-empty list of them")
+        out = self.random_inits(count, rng)
+        sizes = {spec.name: spec.size for spec in self.program.params}
+        for d in dicts:
+            unknown = sorted(n for n in set(d) - set(sizes) if not n.endswith(SCALE_SUFFIX))
+            if unknown:
+                raise FitError(
+                    f"init names no parameter of {self.program.name!r}: {', '.join(unknown)}; "
+                    f"the parameters are: {', '.join(sizes)}"
+                )
+        for i in range(count):
+            values = dicts[i % len(dicts)]
+            k = 0
+            for spec in self.program.params:
+                if spec.name in values:
+                    try:
+                        v = np.asarray(values[spec.name], dtype=np.float64).reshape(-1)
+                    except (TypeError, ValueError):
+                        v = np.asarray([np.nan])
+                    if v.size != spec.size or not np.all(np.isfinite(v)):
+                        raise FitError(
+                            f"init value of {spec.name!r} must be {spec.size} finite "
+                            f"number(s), got {values[spec.name]!r}"
+                        )
+                    if i >= len(dicts):
+                        v = v + jitter * self.scale[k : k + spec.size] * rng.normal(size=v.size)
+                    out[i, k : k + spec.size] = v
+                k += spec.size
+        return np.clip(out, self.lo, self.hi)
 
     def to_u(self, theta):
         return theta / self.scale

@@ -15,6 +15,7 @@ from dirax.shaders.olympic_rings import olympic_rings
 from dirax.shaders.olympic_rings_5 import olympic_rings_5
 from dirax.shaders.rectangle import rectangle
 from dirax.shaders.ring import ring
+from dirax.shaders.rope import rope
 from dirax.shaders.tf_raycast import tf_raycast
 
 DEFAULT_SIZE = (256, 256)
@@ -27,6 +28,7 @@ BUILTINS: dict[str, Program] = {
     "olympic_rings_5": olympic_rings_5,
     "celtic_knot": celtic_knot,
     "tf_raycast": tf_raycast,
+    "rope": rope,
 }
 
 
@@ -55,5 +57,6 @@ __all__ = [
     "olympic_rings_5",
     "rectangle",
     "ring",
+    "rope",
     "tf_raycast",
 ]
