@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from dirax.cli_fit import add_target_arguments
 from dirax.loader import load_program
 
 EXIT_INTERRUPTED = 130
@@ -56,25 +57,7 @@ def add_compare_parsers(sub) -> None:
         "step sizes of FD* (no random variables) and SPSA* (1 direction, no random "
         "variables) instead of 10 and 30 variants.",
     )
-    p.add_argument("shader", metavar="SHADER", help="a built-in name or path/to/file.py[:NAME]")
-    p.add_argument("--target", required=True, help="the image to match (PNG or JPEG)")
-    p.add_argument("--out", help="output directory (default: out/SHADER-compare)")
-    p.add_argument(
-        "--size", metavar="WxH", help="render size (default: the target's, at most 480 wide)"
-    )
-    p.add_argument("--restarts", type=int, default=16, help="random initialisations (default 16)")
-    p.add_argument(
-        "--iters",
-        type=int,
-        default=2000,
-        help="iterations per restart of ours (default 2000)",
-    )
-    p.add_argument(
-        "--seed",
-        type=int,
-        default=0,
-        help="seed of initialisations and noise (default 0)",
-    )
+    add_target_arguments(p, "out/SHADER-compare", "iterations per restart of ours")
     p.add_argument(
         "--methods",
         metavar="A,B,...",

@@ -82,22 +82,16 @@ def cmd_fit(args, out) -> int:
     return 0
 
 
-def add_fit_parsers(sub) -> None:
-    p = sub.add_parser(
-        "fit",
-        help="fit a shader's parameters to a target image",
-        description="Fit SHADER's parameters to a target image: multi-scale L2 loss, Adam, "
-        "random restarts batched with jax.vmap, gradients by Aδ (default). Writes params.json, "
-        "result.png, compare.png, convergence.png, history.csv and summary.json into --out; "
-        "Ctrl-C leaves a checkpoint that --resume continues.",
-    )
+def add_target_arguments(p, default_out: str, iters_help: str) -> None:
+    """The arguments `dirax fit` and `dirax compare` share: shader, target, out, size,
+    iterations, restarts and seed."""
     p.add_argument("shader", metavar="SHADER", help="a built-in name or path/to/file.py[:NAME]")
     p.add_argument("--target", required=True, help="the image to match (PNG or JPEG)")
-    p.add_argument("--out", help="output directory (default: out/SHADER)")
+    p.add_argument("--out", help=f"output directory (default: {default_out})")
     p.add_argument(
         "--size", metavar="WxH", help="render size (default: the target's, at most 480 wide)"
     )
-    p.add_argument("--iters", type=int, default=2000, help="iterations per restart (default 2000)")
+    p.add_argument("--iters", type=int, default=2000, help=f"{iters_help} (default 2000)")
     p.add_argument(
         "--restarts",
         type=int,
@@ -107,6 +101,18 @@ def add_fit_parsers(sub) -> None:
     p.add_argument(
         "--seed", type=int, default=0, help="seed of initialisations and noise (default 0)"
     )
+
+
+def add_fit_parsers(sub) -> None:
+    p = sub.add_parser(
+        "fit",
+        help="fit a shader's parameters to a target image",
+        description="Fit SHADER's parameters to a target image: multi-scale L2 loss, Adam, "
+        "random restarts batched with jax.vmap, gradients by Aδ (default). Writes params.json, "
+        "result.png, compare.png, convergence.png, history.csv and summary.json into --out; "
+        "Ctrl-C leaves a checkpoint that --resume continues.",
+    )
+    add_target_arguments(p, "out/SHADER", "iterations per restart")
     p.add_argument(
         "--method", choices=METHODS, default="adelta", help="gradient method (default adelta)"
     )
