@@ -203,10 +203,6 @@ def noise_seeds(config: FitConfig, iteration: int) -> np.ndarray:
     return ((base + np.arange(config.restarts)) % 2**32).astype(np.uint32)
 
 
-class StopFit(Exception):
-    """Raised inside the loop to end it early (every restart stalled or dropped)."""
-
-
 def run_loop(
     objective: Objective,
     state: FitState,
