@@ -47,6 +47,18 @@ def _checked(program: ProgramDef, dims: tuple) -> tuple[int, ...]:
     return tuple(int(d) for d in dims)
 
 
+def evaluate_fields(graph, shape, values, channels, backend, seed, check, dtype) -> np.ndarray:
+    """Run `graph`'s field outputs on `backend` and stack them as an image: the one evaluation
+    path of programs and of the objects built from them (smoothed programs)."""
+    seed = check_seed(seed)
+    module = get_backend(backend)
+    options = {"dtype": np.dtype(dtype)} if dtype is not None and backend == "numpy" else {}
+    if dtype is not None and backend != "numpy" and np.dtype(dtype) != np.float32:
+        raise DiraxError("the jax backend runs float32; use backend='numpy' for float64")
+    result = module.evaluate(graph, tuple(shape), values, seed=seed, check=check, **options)
+    return stack_channels(result.fields, channels)
+
+
 def stack_channels(fields: list[np.ndarray], channels: int) -> np.ndarray:
     """Output fields -> (..., C) array for vector programs, the one field for scalar ones."""
     return fields[0] if channels == 0 else np.stack(fields, axis=-1)
@@ -83,15 +95,10 @@ class Program(ProgramDef):
 
     def evaluate(self, shape, params=None, backend="jax", seed=0, check=False, dtype=None):
         """The output over a grid of `shape` samples (axis order), laid out last axis first."""
-        graph = compile_graph(self)
         values = resolve(self.params, params, self.name)
-        seed = check_seed(seed)
-        module = get_backend(backend)
-        options = {"dtype": np.dtype(dtype)} if dtype is not None and backend == "numpy" else {}
-        if dtype is not None and backend != "numpy" and np.dtype(dtype) != np.float32:
-            raise DiraxError("the jax backend runs float32; use backend='numpy' for float64")
-        result = module.evaluate(graph, tuple(shape), values, seed=seed, check=check, **options)
-        return stack_channels(result.fields, self.output_size)
+        return evaluate_fields(
+            compile_graph(self), shape, values, self.output_size, backend, seed, check, dtype
+        )
 
     def render(
         self,

@@ -17,17 +17,16 @@ from dataclasses import replace
 
 import numpy as np
 
-from dirax.backends import get_backend
 from dirax.backends.grid import Grid
 from dirax.backends.numpy_ref import evaluate_region
 from dirax.compile import compile_graph
 from dirax.dsl.params import resolve
-from dirax.errors import DiraxError, SmoothingError, check_seed
+from dirax.errors import DiraxError, SmoothingError
 from dirax.ir.graph import Graph, copy_into
 from dirax.ir.node import GraphBuilder
 from dirax.ir.ops import BINARY, COMPARISON, DType, Op
 from dirax.ir.verify import verify
-from dirax.program import Program, _grid_shape, stack_channels
+from dirax.program import Program, _grid_shape, evaluate_fields
 from dirax.transforms.smooth import SmoothOptions, smooth_transform
 from dirax.transforms.smooth.transform import NodeRule, parse_rule
 
@@ -73,14 +72,7 @@ class SmoothedProgram:
     def evaluate(self, shape, params=None, backend="jax", seed=0, check=False, dtype=None):
         graph = self.graph(shape, params)
         values = resolve(self.params, params, self.program.name)
-        module = get_backend(backend)
-        options = {"dtype": np.dtype(dtype)} if dtype is not None and backend == "numpy" else {}
-        if dtype is not None and backend != "numpy" and np.dtype(dtype) != np.float32:
-            raise DiraxError("the jax backend runs float32; use backend='numpy' for float64")
-        result = module.evaluate(
-            graph, tuple(shape), values, seed=check_seed(seed), check=check, **options
-        )
-        return stack_channels(result.fields, self.output_size)
+        return evaluate_fields(graph, shape, values, self.output_size, backend, seed, check, dtype)
 
     def render(
         self,

@@ -3,17 +3,13 @@ and close to (but not the same as) what their shaders draw at the defaults."""
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 from PIL import Image
 
 from dirax.shaders.olympic_rings import olympic_rings
+from tests.examples.scripts import TARGETS, load_script
 
-TARGETS = Path(__file__).resolve().parents[2] / "examples" / "targets"
 # script, image, (width, height)
 DRAWN = [
     ("draw_olympic_rings.py", "olympic_rings.png", (960, 640)),
@@ -22,13 +18,7 @@ DRAWN = [
 
 
 def _load(script: str):
-    name = f"dirax_target_{Path(script).stem}"
-    if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(name, TARGETS / script)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
-    return sys.modules[name]
+    return load_script(TARGETS / script)
 
 
 def _pixels(path) -> np.ndarray:

@@ -4,10 +4,7 @@ a target script that draws a knot of the same layout."""
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,8 +12,8 @@ from PIL import Image, ImageFilter
 
 import dirax as dx
 from dirax.shaders.celtic_knot import LAYOUT, N_RINGS, celtic_knot
+from tests.examples.scripts import TARGETS, load_script
 
-TARGETS = Path(__file__).resolve().parents[2] / "examples" / "targets"
 SIZE = (640, 640)
 
 
@@ -26,13 +23,7 @@ def knot() -> np.ndarray:
 
 
 def _load_script(name: str):
-    module_name = f"dirax_target_{name}"
-    if module_name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(module_name, TARGETS / f"{name}.py")
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[module_name] = module
-        spec.loader.exec_module(module)
-    return sys.modules[module_name]
+    return load_script(TARGETS / f"{name}.py")
 
 
 def test_parameters_and_ranges():

@@ -5,18 +5,15 @@ target script draws a logo of the same layout."""
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 from PIL import Image
 
 from dirax.shaders.tf_raycast import CAM_ORIGIN, tf_raycast
+from tests.examples.scripts import TARGETS, load_script
 
-TARGETS = Path(__file__).resolve().parents[2] / "examples" / "targets"
 SIZE = (640, 640)
 FRONT = {"cam_angles": (0.0, 0.0, 0.0), "cam_origin": (0.0, 0.1, -10.0)}  # rays along +z
 SIDE = {"cam_angles": (-math.pi / 2, 0.0, 0.0), "cam_origin": (10.0, 0.1, 1.0)}  # along -x
@@ -28,13 +25,7 @@ def logo() -> np.ndarray:
 
 
 def _load_script(name: str):
-    module_name = f"dirax_target_{name}"
-    if module_name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(module_name, TARGETS / f"{name}.py")
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[module_name] = module
-        spec.loader.exec_module(module)
-    return sys.modules[module_name]
+    return load_script(TARGETS / f"{name}.py")
 
 
 def _hit(image: np.ndarray) -> np.ndarray:
