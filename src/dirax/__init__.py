@@ -49,7 +49,7 @@ from dirax.errors import (
     TraceError,
     UnsupportedOpError,
 )
-from dirax.export import export_glsl
+from dirax.export import export_glsl, export_glsl_animation
 from dirax.optimize import metrics
 from dirax.optimize.session import FitInterrupted, FitResult, fit
 from dirax.program import Program, program
@@ -91,6 +91,7 @@ __all__ = [
     "eliminate_if_unused",
     "exp",
     "export_glsl",
+    "export_glsl_animation",
     "floor",
     "fract",
     "jax_function",

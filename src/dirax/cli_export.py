@@ -102,7 +102,7 @@ def load_source(source: str, program_spec: str | None = None, params_file: str |
 def _output_path(text: str | None, program) -> Path | None:
     if text == "-":
         return None
-    path = Path(text) if text else Path(f"{program.name}.glsl")
+    path = Path(text or f"{program.name}.glsl")
     if not path.parent.is_dir():
         raise DiraxError(
             f"cannot write {str(path)!r}: the folder {str(path.parent)!r} does not exist; "
@@ -121,6 +121,8 @@ def cmd_export(args, out) -> int:
         )
     if args.gif:
         return _export_gif(args, out)
+    if (Path(args.source) / "sequence.json").is_file():
+        return _export_sequence_glsl(args, out)
     program, params, origin = load_source(args.source, args.program, args.params)
     path = _output_path(args.output, program)
     try:
@@ -130,13 +132,37 @@ def cmd_export(args, out) -> int:
     if path is None:
         out.write(text)
         return 0
+    _write(path, text)
+    removed = f", without {', '.join(sorted(program.removed))}" if program.removed else ""
+    print(f"wrote {path} ({args.flavour} GLSL of {program.name}{removed})", file=out)
+    return 0
+
+
+def _export_sequence_glsl(args, out) -> int:
+    """A fit-sequence folder -> one shader animated by iTime (`animate.export_sequence_glsl`)."""
+    from dirax.optimize.animate import export_sequence_glsl, load_sequence
+
+    folder = Path(args.source)
+    path = _output_path(args.output or f"{folder.name}.glsl", None)
+    text = export_sequence_glsl(folder, args.flavour, args.seconds_per_key, args.hold)
+    if path is None:
+        out.write(text)
+        return 0
+    _write(path, text)
+    n = len(load_sequence(folder)["keyframes"])
+    print(
+        f"wrote {path} ({args.flavour} GLSL of {folder}: {n} keyframes, "
+        f"{args.seconds_per_key:g} s apart, driven by iTime)",
+        file=out,
+    )
+    return 0
+
+
+def _write(path: Path, text: str) -> None:
     try:
         path.write_text(text, encoding="utf-8")
     except OSError as error:
         raise DiraxError(f"cannot write {str(path)!r}: {error}") from None
-    removed = f", without {', '.join(sorted(program.removed))}" if program.removed else ""
-    print(f"wrote {path} ({args.flavour} GLSL of {program.name}{removed})", file=out)
-    return 0
 
 
 def _export_gif(args, out) -> int:
@@ -164,8 +190,9 @@ def add_export_parsers(sub) -> None:
         "to paste into Shadertoy, parameters written in as named constants; with es300 a GLSL "
         "ES 3.0 fragment shader with one uniform per parameter. SOURCE is a fit result folder "
         "(its params.json; components the fit pruned are left out), a built-in name or a "
-        "shader file (default parameters, or --params). Edit the animate() function at the "
-        "top of the output to animate the picture.",
+        "shader file (default parameters, or --params), or a fit-sequence folder (one shader "
+        "whose ropes move through the keyframes with iTime). Edit the animate() function at "
+        "the top of the output to animate the picture.",
     )
     p.add_argument(
         "source",
@@ -184,6 +211,19 @@ def add_export_parsers(sub) -> None:
         type=int,
         default=8,
         help="GIF frames from one keyframe to the next (default 8)",
+    )
+    p.add_argument(
+        "--seconds-per-key",
+        type=float,
+        default=1.0,
+        help="GLSL of a fit-sequence folder: seconds from one keyframe to the next (default 1)",
+    )
+    p.add_argument(
+        "--hold",
+        type=float,
+        default=1.0,
+        help="GLSL of a fit-sequence folder: seconds the last keyframe is held before the "
+        "animation loops (default 1)",
     )
     p.add_argument(
         "--flavour",

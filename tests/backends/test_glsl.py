@@ -63,20 +63,6 @@ def glslang_errors(source: str, tmp_path) -> str | None:
     return None if done.returncode == 0 else done.stdout + done.stderr
 
 
-@pytest.fixture(scope="module")
-def gl():
-    try:
-        import moderngl
-    except ImportError:
-        pytest.skip("moderngl not installed: pip install 'moderngl>=5.8,<6'")
-    try:
-        ctx = moderngl.create_standalone_context(backend="egl")
-    except Exception as error:  # no libEGL, no driver, no device: say so and skip
-        pytest.skip(f"no headless OpenGL context through EGL ({error}): {INSTALL}")
-    yield ctx
-    ctx.release()
-
-
 def render_gl(ctx, fragment: str, size, uniforms=None, time: float = 0.0) -> np.ndarray:
     """Draw `fragment` over a (width, height) float framebuffer: (H, W, 4), row 0 at the top."""
     import moderngl

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dirax.backends.glsl import Body, float_literal, print_body
+from dirax.backends.glsl_keyframes import Keyframes, keyframe_parts
 from dirax.errors import DiraxError
 from dirax.ir.graph import Graph, ParamSpec
 from dirax.ir.ops import Op
@@ -183,10 +184,13 @@ def print_shader(
     values: dict[str, np.ndarray],
     flavour: str = "shadertoy",
     seed: int = 0,
+    keyframes: Keyframes | None = None,
 ) -> str:
     """The shader text of `graph` laid out over `layout` = (W0, H0) pixels. `values` maps
     every parameter to its components (written in as constants for shadertoy; uniforms'
-    values for es300 come from `uniform_values`)."""
+    values for es300 come from `uniform_values`). With `keyframes`, the parameters are
+    their keyframes' values instead, moving with iTime (`glsl_keyframes`), in both flavours
+    written in as constants."""
     if flavour not in FLAVOURS:
         raise DiraxError(f"unknown GLSL flavour {flavour!r}; choose one of: {', '.join(FLAVOURS)}")
     params = slots(graph)
@@ -203,8 +207,10 @@ def print_shader(
     head.append(f"const vec2 DX_LAYOUT = vec2({float_literal(w0)}, {float_literal(h0)});")
     if body.uses_random:
         head.append(f"const highp uint DX_SEED = {int(seed)}u;  // the seed of dx.random")
-    decls = []
-    for s in params:
+    decls, timing = [], None
+    if keyframes is not None:
+        decls, timing = keyframe_parts(params, keyframes)
+    for s in params if keyframes is None else ():
         if flavour == "shadertoy":
             value = s.literal(values[s.spec.name])
             decls.append(f"const {s.type} {s.name}{s.array} = {value};  {s.comment()}")
@@ -219,7 +225,8 @@ def print_shader(
         "}",
     ]
     index = ", uvec2(pixel)" if body.uses_random else ""
-    pixel = [
+    pixel = ["    dx_keyframe(iTime);"] if timing else []
+    pixel += [
         "    // fragCoord has y up; the program's y grows downwards",
         "    vec2 pixel = vec2(fragCoord.x, iResolution.y - fragCoord.y);",
         "    vec2 pos = pixel * (DX_LAYOUT / iResolution.xy);",
@@ -234,6 +241,7 @@ def print_shader(
     parts = [
         "\n".join(head),
         "\n".join(decls),
+        timing,
         ANIMATE,
         *body.helpers,
         DISPLAY,

@@ -8,6 +8,12 @@ segment is split exactly, `rope_layout.apply_edit`), then every parameter (point
 depths, colours, widths) is interpolated linearly. A rope that enters at keyframe k + 1 is
 left out of the frames before it (it appears at its keyframe). `dirax animate` (and `dirax
 export --gif`) call `write_gif`.
+
+`export_sequence_glsl` writes the same animation as one shader driven by iTime: every keyframe
+is moved to the last keyframe's layout (the edits after it, applied in order; each is linear
+in the parameters, so interpolating there draws the same in-between frames as the GIF), and a
+rope that enters later waits collapsed to a point outside the frame, jumping in at its
+keyframe (`dx.export_glsl_animation`'s `jumps`).
 """
 
 from __future__ import annotations
@@ -21,7 +27,7 @@ import numpy as np
 from dirax.errors import DiraxError
 from dirax.optimize import rope_layout
 from dirax.optimize.space import resampled
-from dirax.shaders.rope import make_rope
+from dirax.shaders.rope import MARGIN, make_rope, names
 
 
 @dataclass(frozen=True)
@@ -139,3 +145,62 @@ def write_gif(sequence_dir, path, fps: float = 12.0, frames_per_key: int = 8, si
     iio.imwrite(tmp, np.stack(pictures), extension=".gif", duration=1000.0 / fps, loop=0)
     tmp.replace(path)
     return path
+
+
+def final_layout(sequence) -> tuple[tuple[int, ...], list[dict], list[frozenset[str]]]:
+    """(counts of the last keyframe, every keyframe's parameters in that layout, per pair of
+    consecutive keyframes the names that jump instead of moving: the points of a rope that
+    enters at the later one). Before its keyframe a rope has its entry colour, depths and
+    width, and all its points at the corner (-MARGIN, -MARGIN), out of the frame."""
+    keys = _keyframes(load_sequence(sequence))
+    converted, waiting = [], []
+    for j, (counts, params, _) in enumerate(keys):
+        params, hidden = dict(params), set()
+        for later_counts, later_params, edit in keys[j + 1 :]:
+            if edit["kind"] == "new_rope":
+                for r in edit["ropes"]:
+                    kinds = names(r, later_counts[r])
+                    entry = {k: later_params[k] for k in sum(kinds.values(), [])}
+                    for k in kinds["points"] + kinds["controls"]:
+                        entry[k] = np.full(2, -MARGIN)
+                    params.update(entry)
+                    hidden.add(r)
+                counts = later_counts
+            else:
+                params, counts = rope_layout.apply_edit(params, counts, edit)
+        converted.append(params)
+        waiting.append(hidden)
+    final_counts = keys[-1][0]
+    jumps = []
+    for before, after in zip(waiting, waiting[1:], strict=False):
+        entering = before - after
+        jumps.append(
+            frozenset(
+                k
+                for r in entering
+                for kind in ("points", "controls")
+                for k in names(r, final_counts[r])[kind]
+            )
+        )
+    return final_counts, converted, jumps
+
+
+def export_sequence_glsl(
+    sequence, flavour: str = "shadertoy", seconds_per_key: float = 1.0, hold: float = 1.0
+) -> str:
+    """A fit-sequence as one GLSL shader animated by iTime: keyframe k at k * seconds_per_key
+    seconds, control points interpolated in between, the last keyframe held `hold` seconds,
+    looping. The program is the rope of the last keyframe's layout, laid out as the fit."""
+    from dirax.export import export_glsl_animation
+
+    counts, keyframes, jumps = final_layout(sequence)
+    if len(keyframes) < 2:
+        raise DiraxError("the sequence has one keyframe: there is nothing to animate")
+    return export_glsl_animation(
+        make_rope(counts),
+        keyframes,
+        flavour,
+        seconds_per_key=seconds_per_key,
+        hold=hold,
+        jumps=jumps,
+    )
