@@ -4,7 +4,8 @@
 Sits on top of the pipeline, beside `dirax.program`: it takes the forward graph from the one
 compile path, checks the parameter values and the program's layout size, and hands them to the
 GLSL backend (`dirax.backends.glsl_shader`). Components removed with `program.without(...)`
-are not in the graph, so they do not appear in the shader.
+are not in the graph, so they do not appear in the shader. A smoothed program (`dx.smooth`)
+exports its smoothed graph: the antialiased shader, one sample per pixel.
 """
 
 from __future__ import annotations
@@ -19,7 +20,17 @@ from dirax.errors import ParamError, check_seed
 def _layout(program) -> tuple[int, int]:
     from dirax.shaders import default_size  # the shaders import dirax: load them when asked
 
-    return default_size(program)
+    return default_size(getattr(program, "program", program))  # a smoothed one: its source
+
+
+def _graph(program, values):
+    """The forward graph to print: a smoothed program's smoothed graph (its constant-ρ pass,
+    if any, measured over the layout size), else the traced one."""
+    from dirax.smoothing import SmoothedProgram
+
+    if isinstance(program, SmoothedProgram):
+        return program.graph(_layout(program), values)
+    return compile_graph(program)
 
 
 def export_glsl(program, params=None, flavour: str = "shadertoy", *, seed: int = 0) -> str:
@@ -27,9 +38,10 @@ def export_glsl(program, params=None, flavour: str = "shadertoy", *, seed: int =
     Shadertoy with `params` (names left out take defaults) written in as named constants;
     `"es300"` a GLSL ES 3.0 fragment shader with one uniform per parameter (values from
     `glsl_uniforms`). The picture fills the canvas at any resolution; edit its `animate`
-    function to animate it. Raises UnsupportedOpError naming every op GLSL cannot print."""
+    function to animate it. Raises UnsupportedOpError naming every op GLSL cannot print.
+    `program` may be a smoothed program (`dx.smooth(...)`): its antialiased version."""
     values = resolve(program.params, params, program.name)
-    graph = compile_graph(program)
+    graph = _graph(program, values)
     return print_shader(graph, _layout(program), values, flavour, check_seed(seed))
 
 
@@ -37,7 +49,7 @@ def glsl_uniforms(program, params=None) -> dict[str, object]:
     """The uniforms to set for `export_glsl(program, flavour="es300")`: name -> a float, or a
     tuple of floats for vector and array parameters (iResolution and iTime are the caller's)."""
     values = resolve(program.params, params, program.name)
-    return uniform_values(compile_graph(program), values)
+    return uniform_values(_graph(program, values), values)
 
 
 def export_glsl_animation(
@@ -66,5 +78,5 @@ def export_glsl_animation(
     if unknown:
         raise ParamError(f"jumps name no parameter of {program.name}: {', '.join(unknown)}")
     timeline = Keyframes(tuple(values), float(seconds_per_key), float(hold), tuple(segments))
-    graph = compile_graph(program)
+    graph = _graph(program, values[0])
     return print_shader(graph, _layout(program), values[0], flavour, check_seed(seed), timeline)
