@@ -9,6 +9,12 @@ The constant-ρ mode (§2.1.4, Eq. 5.12) needs a sampling pass before the transf
 original program is evaluated on a 64 x 64 grid spread uniformly over the requested image
 (or signal) and the correlation of the operands of every binary node is measured there. That
 pass depends on the grid size and the parameters, so it runs per render (and is cached).
+
+A program may state rules for some of its own nodes in a `smooth_rules` attribute (node id ->
+rule name, usually "linear" or "exact", see `transforms.smooth.transform`): the scenes of
+`dirax.scenes` mark their geometric features as linearised and their hit mask as exact.
+Those rules are part of the program, so they win over the caller's `rule` and `rules`
+(`program_rules=False` drops them, e.g. to smooth a scene's silhouettes as well).
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ from dirax.ir.ops import BINARY, COMPARISON, DType, Op
 from dirax.ir.verify import verify
 from dirax.program import Program, _grid_shape, evaluate_fields
 from dirax.transforms.smooth import SmoothOptions, smooth_transform
+from dirax.transforms.smooth import tunable_nodes as transform_tunable_nodes
 from dirax.transforms.smooth.transform import NodeRule, parse_rule
 
 RHO_SAMPLES_PER_AXIS = 64  # the constant-ρ pass samples 64^k points over the domain
@@ -98,20 +105,57 @@ class SmoothedProgram:
         return f"SmoothedProgram({self.program.name!r}, sigma={o.sigma}, rule={o.rule!r})"
 
 
-def smooth(program, sigma=0.5, rule="gaussian", rules=None, *, samples=8, rho="zero"):
+def declared_rules(program) -> dict[int, str]:
+    """The rules `program` states for its own nodes (its `smooth_rules`), {} if none."""
+    declared = getattr(program, "smooth_rules", None)
+    if declared is None:
+        return {}
+    if not hasattr(declared, "items"):
+        raise SmoothingError(
+            f"program {program.name!r} has smooth_rules {declared!r}; it must map node ids "
+            "to rule names"
+        )
+    return dict(declared)
+
+
+def tunable_nodes(program, sigma=0.5) -> tuple[int, ...]:
+    """Ids (in `dx.compile_graph(program)`) of the nodes whose smoothing rule matters: those
+    that depend on a smoothed axis and feed the output's statistics, without the program's own
+    `smooth_rules` (nor the nodes only those read). The nodes a rule search should tune."""
+    if not isinstance(program, Program):
+        raise SmoothingError(f"tunable_nodes takes a dirax program, got {type(program).__name__}")
+    fixed = declared_rules(program)
+    return transform_tunable_nodes(compile_graph(program), fixed, sigma)
+
+
+def smooth(
+    program,
+    sigma=0.5,
+    rule="gaussian",
+    rules=None,
+    *,
+    samples=8,
+    rho="zero",
+    program_rules: bool = True,
+):
     """`program` convolved with a Gaussian of std `sigma` along its axes (antialiasing).
 
     rule: "gaussian" (adaptive Gaussian, the default), "dorn", "none", "mc" or "mc:n" with
     n in {2, 4, 8, 16, 32}; `rules` overrides it per node (keys: node ids of
     `dx.compile_graph(program)`, or Ops) with the same names. `rho` is the correlation mode of
     binary nodes: "zero", "constant" (measured by sampling the program) or "affine"
-    (from derivatives along the axes). Returns a `SmoothedProgram`; call `.render(w, h)`.
+    (from derivatives along the axes). The program's own `smooth_rules` (a scene's
+    linearised features and exact hit mask) override `rule` and `rules` unless
+    `program_rules=False`. Returns a `SmoothedProgram`; call `.render(w, h)`.
     """
     if not isinstance(program, Program):
         raise SmoothingError(f"dx.smooth takes a dirax program, got {type(program).__name__}")
     if rules is not None and not hasattr(rules, "items"):
         raise SmoothingError(f"rules maps node ids (or Ops) to rule names, got {rules!r}")
-    options = SmoothOptions(sigma=sigma, rule=rule, samples=samples, rho=rho, rules=rules or {})
+    merged = dict(rules or {})
+    if program_rules:
+        merged.update(declared_rules(program))
+    options = SmoothOptions(sigma=sigma, rule=rule, samples=samples, rho=rho, rules=merged)
     return SmoothedProgram(program, options)
 
 

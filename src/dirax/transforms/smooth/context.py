@@ -42,6 +42,7 @@ class SmoothContext:
     sigmas: tuple[float, ...]  # input σ per sampling axis
     axes_of: dict[int, frozenset]  # node id -> sampling axes it depends on
     rho_table: dict[int, float] = field(default_factory=dict)  # constant-ρ mode, per node id
+    ranges: dict[int, tuple[float, float]] = field(default_factory=dict)  # `ranges.value_ranges`
     stats: dict[int, Stat] = field(default_factory=dict)
     _tangents: Tangents | None = None  # made on first use
 
@@ -133,6 +134,12 @@ class SmoothContext:
     def bernoulli(self, p: Node) -> Stat:
         return Stat(p, self.nonneg(self.mul(p, self.sub(self.const(1.0), p))), True)
 
+    def tangents(self) -> Tangents:
+        """The forward-mode derivatives (and plain values) of input-graph nodes, made once."""
+        if self._tangents is None:
+            self._tangents = Tangents(self)
+        return self._tangents
+
     # --- ρ (§2.1.4) --------------------------------------------------------------------------
     def rho(self, node: Node, a: Node, b: Node, mode: str) -> Node:
         """The correlation of the operands a, b (nodes of the input graph) of `node`."""
@@ -149,14 +156,13 @@ class SmoothContext:
     # ρ = Σ a_i b_i σ_i² / sqrt(Σ a_i² σ_i² Σ b_i² σ_i²), a_i = ∂a/∂x_i (Eq. 5.14 with the input
     # variances as weights; Eq. 5.14 itself when all σ_i are equal), a_i by forward-mode AD
     def _affine_rho(self, a: Node, b: Node) -> Node:
-        if self._tangents is None:
-            self._tangents = Tangents(self)
+        tangents = self.tangents()
         dot = aa = bb = self.const(0.0)
         for axis, sigma in enumerate(self.sigmas):
             if sigma == 0.0:
                 continue
             w = self.const(sigma * sigma)
-            da, db = self._tangents.of(a, axis), self._tangents.of(b, axis)
+            da, db = tangents.of(a, axis), tangents.of(b, axis)
             dot = self.add(dot, self.mul(w, self.mul(da, db)))
             aa = self.add(aa, self.mul(w, self.sq(da)))
             bb = self.add(bb, self.mul(w, self.sq(db)))

@@ -32,6 +32,7 @@ LAMBDA = 0.5  # §2.4: h -> min(h, λ r)
 SMALL_H = 0.02  # below this fraction of the scale a box kernel takes its Taylor limit
 FRACT_T1, FRACT_T2 = 0.25, 0.5  # §2.4 fract truncation: full below T1, none above T2
 SQRT3 = math.sqrt(3.0)
+BETA_GROUP = 3  # factors of the Beta moments multiplied before one division
 
 
 @dataclass(frozen=True)
@@ -100,6 +101,12 @@ def box_poly_moment(ctx, x, h, n: int) -> Node:
 def box_power_mean(ctx, x, h, p: float) -> Node:
     if p >= 0 and float(p).is_integer():
         return box_poly_moment(ctx, x, h, int(p))
+    return box_power_by_antiderivative(ctx, x, h, p)
+
+
+def box_power_by_antiderivative(ctx, x, h, p: float) -> Node:
+    """E[X^p], X ~ U[x - h, x + h], through F(u) = u^(p+1) / (p + 1); needs x - h >= 0 unless
+    p is an integer (or -1)."""
     if p == -1.0:
 
         def anti(u):
@@ -118,6 +125,38 @@ def box_power_mean(ctx, x, h, p: float) -> Node:
     taylor = ctx.add(taylor, ctx.mul(ctx.sq(ctx.sq(h)), fourth))
     taylor = ctx.where(ctx.lt(ctx.const(0.0), h), taylor, fx)  # h = 0 at x = 0: no 0 * inf
     return box_average(ctx, anti, x, h, taylor, ctx.f(Op.ABS, x))
+
+
+# x^p (integer p >= 3) of X known to lie in [0, hi]: X / hi as a Beta(α, β) variable with the
+# same mean m and variance v (α + β = m (1 - m) / v - 1, α = m (α + β)), whose moments are
+# E[Y^p] = Π_{k<p} (α + k) / (α + β + k). A Gaussian's tails outside the range dominate E[X^p]
+# for large p (Phong's (r·v)^50 of a clamped cosine averaged to ~1e27); the Beta stays within
+# [0, hi^p], keeps the mass a clamp piles up at the ends (small α, β), and tends to the
+# Gaussian for narrow kernels (large α, β). The products are of factors in (0, 1]: stable.
+def b_power_on_range(ctx, x, v, p: int, hi: float) -> Moments:
+    eps = 1e-6
+    m = ctx.minimum(
+        ctx.maximum(ctx.mul(x, ctx.const(1.0 / hi)), ctx.const(eps)), ctx.const(1 - eps)
+    )
+    spread = ctx.mul(m, ctx.sub(ctx.const(1.0), m))  # the largest variance of a mean-m variable
+    vy = ctx.minimum(ctx.mul(v, ctx.const(1.0 / (hi * hi))), ctx.mul(ctx.const(0.999), spread))
+    total = ctx.sub(ctx.div(spread, ctx.maximum(vy, ctx.const(TINY))), ctx.const(1.0))
+    alpha = ctx.mul(m, total)
+    # E[Y^j] for j = p and 2p; the factors go three at a time (one division per group: the
+    # group products stay below float32's range, as α + β <= 1 / TINY)
+    moments, running, k = {}, ctx.const(1.0), 0
+    while k < 2 * p:
+        step = min(BETA_GROUP, (p if k < p else 2 * p) - k)
+        num, den = ctx.const(1.0), ctx.const(1.0)
+        for j in range(k, k + step):
+            num = ctx.mul(num, ctx.add(alpha, ctx.const(j)))
+            den = ctx.mul(den, ctx.add(total, ctx.const(j)))
+        running = ctx.mul(running, ctx.div(num, den))
+        k += step
+        moments[k] = running
+    mean = ctx.mul(ctx.const(hi**p), moments[p])
+    second = ctx.mul(ctx.const(hi ** (2 * p)), moments[2 * p])
+    return _second_to_var(ctx, mean, second)
 
 
 def b_power(ctx, x, h, p: float) -> Moments:

@@ -57,13 +57,17 @@ def smooth_univariate(ctx: SmoothContext, op: Op, x: Stat) -> K.Moments:
     return box(ctx, x.mean, h)
 
 
-def smooth_power(ctx: SmoothContext, x: Stat, p: float) -> K.Moments:
-    """X^p for a constant p: He_n moments for integers n >= 0, else the truncated box row."""
+def smooth_power(ctx: SmoothContext, x: Stat, p: float, support=None) -> K.Moments:
+    """X^p for a constant p: He_n moments for integers n >= 0, else the truncated box row.
+    An integer p >= 3 of an X known to lie in a bounded `support` [lo >= 0, hi] takes a Beta
+    distribution on [0, hi] with X's mean and variance instead (`kernels.b_power_on_range`)."""
     if p >= 0 and float(p).is_integer():
         if p == 0:
             return K.Moments(ctx.const(1.0), ctx.const(0.0))
         if p == 1:
             return K.Moments(x.mean, x.var)
+        if p >= 3 and support is not None and support[0] >= 0.0 and 0 < support[1] < math.inf:
+            return K.b_power_on_range(ctx, x.mean, x.var, int(p), support[1])
         return K.g_power(ctx, x.mean, x.var, int(p))
     h = K.truncated_h(ctx, K.box_h(ctx, x.var), K.power_distance(ctx, x.mean, p))
     return K.b_power(ctx, x.mean, h, p)
@@ -137,7 +141,7 @@ def _div(ctx, node, s, rho_mode):
 def _pow(ctx, node, s, rho_mode):
     base, expo = node.src
     if expo.op is Op.CONST:
-        return _stat(smooth_power(ctx, s[0], float(expo.arg)))
+        return _stat(smooth_power(ctx, s[0], float(expo.arg), ctx.ranges.get(base.id)))
     if base.op is Op.CONST and base.arg > 0:
         lk = math.log(base.arg)
         y = Stat(ctx.mul(ctx.const(lk), s[1].mean), ctx.mul(ctx.const(lk * lk), s[1].var))

@@ -12,6 +12,14 @@ Each node gets a rule (`NodeRule`): "gaussian" (adaptive Gaussian, §2.1), "dorn
 `rules` overrides it per node id or per Op. A node that depends on no random input is computed
 exactly whatever its rule. An op with no closed-form rule (rules.NO_RULE) is sampled by MC and
 a `SmoothingFallbackWarning` names it.
+
+Two more rules are not approximations of the node but statements about it, for values whose
+statistics the program knows better than the sweep (the rendering harness of `dirax.scenes`):
+"linear" gives a node the mean f(x) (its exact value at the sample) and the linearised
+variance Σ_a (∂f/∂x_a)² σ_a² (forward-mode derivatives, `tangents`), whatever computes it (a
+ray intersection, say); "exact" gives its exact value with variance 0 (a geometry hit mask
+that must not be smoothed). Nodes read only by such nodes get no statistics at all
+(`needed_nodes`), so their rules do not matter and they never reach the output graph.
 """
 
 from __future__ import annotations
@@ -23,13 +31,15 @@ from dataclasses import dataclass, field
 from dirax.errors import SmoothingError, warn_user
 from dirax.ir.graph import Graph
 from dirax.ir.node import GraphBuilder, Node
-from dirax.ir.ops import Op
+from dirax.ir.ops import DType, Op
 from dirax.ir.verify import verify
 from dirax.transforms.smooth.context import SmoothContext, Stat
 from dirax.transforms.smooth.mc import Sampler, mc_groups
+from dirax.transforms.smooth.ranges import value_ranges
 from dirax.transforms.smooth.rules import NO_RULE, RULE_TABLES
 
 RULES = ("gaussian", "dorn", "none", "mc")
+FIXED_RULES = ("linear", "exact")  # statements about a node, not approximations to tune
 MC_SAMPLES = (2, 4, 8, 16, 32)
 RHO_MODES = ("zero", "constant", "affine")
 
@@ -47,8 +57,10 @@ class NodeRule:
     rho: str = "zero"
 
     def __post_init__(self):
-        if self.rule not in RULES:
-            raise SmoothingError(f"unknown smoothing rule {self.rule!r}; choose one of {RULES}")
+        if self.rule not in RULES + FIXED_RULES:
+            raise SmoothingError(
+                f"unknown smoothing rule {self.rule!r}; choose one of {RULES + FIXED_RULES}"
+            )
         if self.samples not in MC_SAMPLES:
             raise SmoothingError(f"MC sample counts are {MC_SAMPLES}, got {self.samples!r}")
         if self.rho not in RHO_MODES:
@@ -165,22 +177,34 @@ def smooth_transform(graph: Graph, options: SmoothOptions = SmoothOptions()) -> 
             "(it runs that pass per render), or pass rho_table=constant_rho(graph, dims, params)"
         )
     random_axes = _random_axes(graph, sigmas)
-    _warn_fallbacks(graph, rules, random_axes, default)
+    needed = needed_nodes(graph, rules)
+    _warn_fallbacks(graph, rules, random_axes, default, needed)
 
     def is_mc(n: Node) -> bool:
-        if not n.src or n.op is Op.NEIGHBOR or not random_axes[n.id]:
+        if not n.src or n.op is Op.NEIGHBOR or not random_axes[n.id] or n.id not in needed:
             return False
         r = rules[n.id].rule
         return r == "mc" or (n.op in NO_RULE and r in ("gaussian", "dorn"))
 
     groups = mc_groups(graph.nodes, is_mc)
-    ctx = SmoothContext(GraphBuilder(), graph, sigmas, random_axes, dict(options.rho_table or {}))
+    ctx = SmoothContext(
+        GraphBuilder(),
+        graph,
+        sigmas,
+        random_axes,
+        dict(options.rho_table or {}),
+        ranges=value_ranges(graph),
+    )
     sampler = Sampler(ctx)
     for node in graph.nodes:
+        if node.id not in needed:
+            continue
         if not node.src:
             stat = _leaf_stat(ctx, node)
         elif node.op is Op.NEIGHBOR:
             stat = _neighbor(ctx, node)
+        elif rules[node.id].rule in FIXED_RULES:  # (its sources may have no statistics)
+            stat = _fixed(ctx, node, rules[node.id].rule)
         elif not random_axes[node.id]:
             stat = _exact_node(ctx, node)
         elif node.id in groups:
@@ -195,12 +219,62 @@ def smooth_transform(graph: Graph, options: SmoothOptions = SmoothOptions()) -> 
     return verify(_output_graph(ctx, graph, options.with_variance))
 
 
-def _warn_fallbacks(graph: Graph, rules, random_axes, default: NodeRule) -> None:
+def needed_nodes(graph: Graph, rules: Mapping[int, NodeRule]) -> frozenset[int]:
+    """Ids of the nodes whose statistics the outputs depend on: everything above the outputs
+    except what only "linear" and "exact" nodes read (those use plain values and derivatives).
+    Only these nodes' rules matter (a tuner searches over them)."""
+    needed = {o.id for o in graph.outputs}
+    for n in reversed(graph.nodes):
+        fixed = n.src and n.op is not Op.NEIGHBOR and rules[n.id].rule in FIXED_RULES
+        if n.id not in needed or fixed:
+            continue
+        needed.update(s.id for s in n.src)
+    return frozenset(needed)
+
+
+def tunable_nodes(graph: Graph, fixed: Mapping[int, str], sigma=0.5) -> tuple[int, ...]:
+    """Ids of the nodes whose rule changes the smoothed result: inner nodes that depend on an
+    axis with σ > 0 and whose statistics the outputs read, other than the `fixed` ones (node
+    id -> "linear" / "exact"). A rule search (spec §4) assigns rules to these only."""
+    sigmas = check_sigma(sigma, len(graph.axes))
+    random_axes = _random_axes(graph, sigmas)
+    rules = {n.id: NodeRule(fixed.get(n.id, "gaussian")) for n in graph.nodes if n.src}
+    needed = needed_nodes(graph, rules)
+    return tuple(
+        n.id
+        for n in graph.nodes
+        if n.src
+        and n.op is not Op.NEIGHBOR
+        and n.id in needed
+        and n.id not in fixed
+        and random_axes[n.id]
+    )
+
+
+# "exact": the value at the sample, variance 0. "linear": mean f(x), σ² = Σ_a (∂f/∂x_a)² σ_a²
+# (first order in the axes: exact for affine f, the spec's feature linearisation, §5.1)
+def _fixed(ctx: SmoothContext, node: Node, rule: str) -> Stat:
+    tangents = ctx.tangents()
+    value = tangents.value(node)
+    if rule == "exact" or node.dtype is DType.BOOL:
+        return ctx.exact(value)
+    var = ctx.const(0.0)
+    for axis, sigma in enumerate(ctx.sigmas):
+        if sigma > 0.0 and axis in ctx.axes_of[node.id]:
+            slope = tangents.of(node, axis)
+            var = ctx.add(var, ctx.mul(ctx.const(sigma * sigma), ctx.sq(slope)))
+    return Stat(value, var, False, value if ctx.is_zero(var) else None)
+
+
+def _warn_fallbacks(graph: Graph, rules, random_axes, default: NodeRule, needed) -> None:
     """Name, once, the ops that have no closed-form rule and are sampled by MC instead."""
     names = {
         n.op.name.lower()
         for n in graph.nodes
-        if n.op in NO_RULE and random_axes[n.id] and rules[n.id].rule in ("gaussian", "dorn")
+        if n.op in NO_RULE
+        and n.id in needed
+        and random_axes[n.id]
+        and rules[n.id].rule in ("gaussian", "dorn")
     }
     if names:
         warn_user(
