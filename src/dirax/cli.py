@@ -22,6 +22,7 @@ from dirax.cli_compare import add_compare_parsers
 from dirax.cli_export import add_export_parsers
 from dirax.cli_fit import add_fit_parsers
 from dirax.cli_sequence import add_sequence_parsers
+from dirax.cli_smooth import add_smooth_parsers, render_program
 from dirax.cli_view import add_view_parsers
 from dirax.errors import DiraxError, ParamError
 from dirax.loader import load_program
@@ -189,7 +190,7 @@ def _output_path(text: str | None, program) -> Path:
 
 
 def cmd_render(args, out) -> int:
-    program = load_program(args.shader)
+    base, program = render_program(args.shader, args.smooth)
     if len(program.axes) != 2:
         raise DiraxError(
             f"dirax render draws images over two axes; program {program.name!r} has axes "
@@ -197,11 +198,18 @@ def cmd_render(args, out) -> int:
         )
     if not 0 <= args.seed < 2**32:
         raise DiraxError(f"--seed: expected an integer in [0, 2**32), got {args.seed}")
-    width, height = parse_size(args.size) if args.size else default_size(program)
+    width, height = parse_size(args.size) if args.size else default_size(base)
     params = read_params(args.params) if args.params else {}
     removed = params.pop(REMOVED_KEY, None)  # components a fit pruned (params.json)
+    if removed and args.smooth:
+        raise DiraxError(
+            "--smooth renders the program a variant was tuned for; drop the "
+            f"pruned components ({REMOVED_KEY}) from --params"
+        )
     if removed:
         program = program.without(removed)
+    if args.scale is not None and args.smooth:
+        raise DiraxError("--smooth does not take --scale; give --size instead")
     if args.scale is not None:
         if args.size:
             raise DiraxError("give --size (pixels of the layout) or --scale, not both")
@@ -350,6 +358,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="fail on NaN/Inf and name the first node that produced one",
     )
     p_render.add_argument("--seed", type=int, default=0, help="seed of dx.random (default: 0)")
+    p_render.add_argument(
+        "--smooth",
+        metavar="VARIANT.json",
+        help="render the program smoothed by a variant file of `dirax smooth` (antialiased)",
+    )
     p_render.set_defaults(run=cmd_render)
 
     p_grad = sub.add_parser(
@@ -382,6 +395,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_export_parsers(sub)
     add_view_parsers(sub)
     add_sequence_parsers(sub)
+    add_smooth_parsers(sub)
     return parser
 
 

@@ -1,0 +1,263 @@
+"""`tune_smoothing(program, budget="10m")`: the Pareto front of per-node smoothing rules.
+
+The entry point of `dirax.tune` (and of `dirax smooth`): it resolves the program (a Program,
+or a scene name with a geometry and parallax), scores the baselines (no AA, supersampling),
+runs the genetic search (`genetic.py`) over our rules and, unless the search is Dorn-only
+itself, a Dorn-only search for comparison, then writes the reports (`report.py`).
+
+The budget is the wall clock of the two searches together (ours gets 1 - dorn_share of it);
+setting up the ground truth and writing the reports come on top. Each search stops at the end
+of the first generation that ends after its share, so a run overshoots by up to a generation.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from dirax.program import Program
+from dirax.tune import truth as T
+from dirax.tune.evaluate import MAX_NODES, Evaluator
+from dirax.tune.genetic import DORN_ONLY, GAConfig, Individual, Search, SearchResult
+from dirax.tune.variants import MC_SAMPLES, RULES, Space, TuneError, Variant
+
+SUPERSAMPLING_COUNTS = tuple(2**k for k in range(1, 12))  # 2 ... 2048
+_BUDGET = re.compile(r"\s*(\d+(?:\.\d*)?|\.\d+)\s*([smh]?)\s*")
+_UNIT = {"": 1.0, "s": 1.0, "m": 60.0, "h": 3600.0}
+
+
+def parse_budget(budget) -> float | None:
+    """Seconds from "10m", "90s", "1.5h", "45" or a number; None stays None (no budget)."""
+    if budget is None:
+        return None
+    if isinstance(budget, bool):
+        raise TuneError(f"a tuning budget is a duration such as '10m' or '90s', got {budget!r}")
+    if isinstance(budget, int | float):
+        seconds = float(budget)
+    elif isinstance(budget, str) and (match := _BUDGET.fullmatch(budget.lower())):
+        seconds = float(match.group(1)) * _UNIT[match.group(2)]
+    else:
+        raise TuneError(
+            f"cannot read the tuning budget {budget!r}: write a number of seconds or a "
+            "duration such as '90s', '10m' or '1h'"
+        )
+    if not (math.isfinite(seconds) and seconds > 0):
+        raise TuneError(f"the tuning budget must be a positive duration, got {budget!r}")
+    return seconds
+
+
+def resolve_program(program, geometry: str = "plane", parallax: str = "none", size=None):
+    """(Program, scene description or None). A string names a scene of `dirax.scenes` (built
+    with `geometry`, `parallax` and `size`, its picture laid out over that many pixels) or,
+    failing that, a program the CLI loader finds."""
+    if isinstance(program, Program):
+        if all(hasattr(program, a) for a in ("shader", "geometry", "parallax")):  # a scene
+            scene = {"name": program.shader, "geometry": program.geometry}
+            return program, scene | {"parallax": program.parallax}
+        return program, None
+    if not isinstance(program, str):
+        raise TuneError(f"tune_smoothing takes a dirax program or a name, got {program!r}")
+    try:
+        from dirax import scenes
+    except ImportError:
+        scenes = None
+    if scenes is not None and program in scenes.SHADER_NAMES:
+        if geometry not in scenes.GEOMETRIES:
+            raise TuneError(f"unknown geometry {geometry!r}; choose one of {scenes.GEOMETRIES}")
+        if parallax not in scenes.PARALLAX:
+            raise TuneError(f"unknown parallax {parallax!r}; choose one of {scenes.PARALLAX}")
+        scene = {"name": program, "geometry": geometry, "parallax": parallax}
+        size = None if size is None else tuple(int(v) for v in size)
+        return scenes.scene(program, geometry=geometry, parallax=parallax, size=size), scene
+    from dirax.loader import load_program
+
+    return load_program(program), None
+
+
+@dataclass(frozen=True)
+class FrontMember:
+    """One non-dominated variant. `rules` maps node ids of `dx.compile_graph(program)` to
+    rule names ("gaussian", "mc:16", ...), `rho` the ρ mode of each binary node; `error` and
+    `time` are relative to no AA, `error_abs` the RMS error, `seconds` one W x H image."""
+
+    variant: Variant
+    rules: dict[int, str]
+    rho: dict[int, str]
+    error: float
+    time: float
+    error_abs: float
+    seconds: float
+    generation: int
+    origin: str
+
+
+@dataclass
+class TuneResult:
+    """What `tune_smoothing` found.
+
+    front: the non-dominated variants of every one evaluated, fastest first.
+    dorn_front: the same for the Dorn-only search (empty when it did not run).
+    supersampling: one dict per sample count n (n, error, time, error_abs, seconds).
+    no_aa: {"error_abs", "seconds"}: the unsmoothed program, the unit of error and time.
+    archive / dorn_archive: every evaluated `genetic.Individual`, in evaluation order.
+    search / dorn_search: the `genetic.SearchResult`s (generations run, why they stopped).
+    files: name -> path of each report written under `out`.
+    """
+
+    program: Program
+    scene: dict | None
+    space: Space
+    size: tuple[int, int]
+    sigma: float
+    front: list[FrontMember]
+    dorn_front: list[FrontMember]
+    supersampling: list[dict]
+    no_aa: dict
+    search: SearchResult
+    dorn_search: SearchResult | None
+    config: GAConfig
+    seconds: float
+    files: dict[str, Path] = field(default_factory=dict)
+
+    @property
+    def archive(self) -> list[Individual]:
+        return self.search.archive
+
+    def pick(self, max_time: float = 10.0) -> FrontMember:
+        """The lowest-error front variant at most `max_time` x no-AA (else the fastest)."""
+        fast = [m for m in self.front if m.time <= max_time]
+        return min(fast, key=lambda m: m.error) if fast else self.front[0]
+
+    def smoothed(self, member: FrontMember | None = None):
+        """A `SmoothedProgram` of a front member (default: `pick()`), to render."""
+        from dirax.smoothing import smooth
+
+        member = member or self.pick()
+        return smooth(self.program, self.sigma, "none", self.space.node_rules(member.variant))
+
+
+def _member(space: Space, ind: Individual) -> FrontMember:
+    rules = {i: g.name for i, g in zip(space.ids, ind.variant, strict=True)}
+    rho = {i: g.rho for i, g, b in zip(space.ids, ind.variant, space.binary, strict=True) if b}
+    s = ind.score
+    return FrontMember(
+        ind.variant,
+        rules,
+        rho,
+        s.error,
+        s.time,
+        s.error_abs,
+        s.seconds,
+        ind.generation,
+        ind.origin,
+    )
+
+
+def tune_smoothing(
+    program,
+    budget="10m",
+    geometry: str = "plane",
+    seed: int = 2,
+    population: int = 40,
+    generations: int = 20,
+    dorn_only: bool = False,
+    out=None,
+    *,
+    parallax: str = "none",
+    size: tuple[int, int] | None = None,
+    sigma: float = 0.5,
+    points: int = T.TRUTH_POINTS,
+    truth_samples: int = T.TRUTH_SAMPLES,
+    image_spp: int = T.IMAGE_SPP,
+    dorn_share: float = 0.25,
+    supersampling=SUPERSAMPLING_COUNTS,
+    mc_samples=MC_SAMPLES,
+    max_nodes: int = MAX_NODES,
+    progress: bool = False,
+    timer=None,
+    cache_dir=None,
+) -> TuneResult:
+    """Search per-node smoothing rules of `program` for the best error-time trade-offs.
+
+    program: a dirax Program (used as is), or a scene name (built with `geometry` and
+    `parallax`) or CLI program spec. budget: wall clock of the searches ("10m", "90s", "1h",
+    seconds, or None for `generations` generations). seed: the search's random choices.
+    dorn_only: search rules {none, dorn} only (the Dorn et al. baseline). out: a folder for
+    pareto.png, front.json, rules.md, strip.png and variant_NN.json (None: write nothing).
+    mc_samples: the MC counts searched (a subset of 2, 4, 8, 16, 32). max_nodes: variants whose
+    smoothed graph is larger fail (compiling them would take minutes on a CPU).
+    timer: replaces the measured timing (`evaluate.default_timer` signature), for tests.
+    Returns a `TuneResult`.
+    """
+    seconds_budget = parse_budget(budget)
+    prog, scene = resolve_program(program, geometry, parallax, size)
+    if len(prog.axes) != 2:
+        raise TuneError(f"the tuner smooths images: {prog.name!r} has axes {prog.axes}")
+    if not 0.0 <= dorn_share < 1.0:
+        raise TuneError(f"dorn_share must be in [0, 1), got {dorn_share!r}")
+    from dirax.shaders import default_size
+
+    size = tuple(size or default_size(prog))
+    out = None if out is None else Path(out)
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+    cache = Path(cache_dir) if cache_dir is not None else (out / "cache" if out else None)
+    started = time.monotonic()
+    rules = DORN_ONLY if dorn_only else RULES
+    space = Space.of(prog, rules)
+    ours_budget = dorn_budget = seconds_budget
+    run_dorn = not dorn_only and dorn_share > 0
+    if seconds_budget is not None and run_dorn:
+        ours_budget, dorn_budget = seconds_budget * (1 - dorn_share), seconds_budget * dorn_share
+    mc_samples = tuple(mc_samples)
+    try:
+        config = GAConfig(population, generations, seed, ours_budget, rules, mc_samples)
+    except ValueError as error:
+        raise TuneError(str(error)) from None
+    evaluator = Evaluator(
+        prog,
+        space,
+        size,
+        sigma=sigma,
+        points=points,
+        truth_samples=truth_samples,
+        cache_dir=cache,
+        timer=timer,
+        max_nodes=max_nodes,
+    )
+    label = f"{prog.name} {'dorn-only' if dorn_only else 'ours'}"
+    search = Search(space, evaluator.score, config, progress=progress, label=label).run()
+    dorn_search = None
+    if run_dorn:
+        dorn_config = GAConfig(population, generations, seed, dorn_budget, DORN_ONLY, mc_samples)
+        dorn_space = Space(space.graph, DORN_ONLY, space.fixed)
+        dorn_search = Search(
+            dorn_space, evaluator.score, dorn_config, progress=progress, label=f"{prog.name} dorn"
+        ).run()
+    ss = evaluator.supersampling(supersampling)
+    result = TuneResult(
+        prog,
+        scene,
+        space,
+        size,
+        float(sigma),
+        [_member(space, i) for i in search.front],
+        [_member(space, i) for i in dorn_search.front] if dorn_search else [],
+        ss,
+        {"error_abs": evaluator.reference_error, "seconds": evaluator.reference_seconds},
+        search,
+        dorn_search,
+        config,
+        0.0,
+    )
+    if dorn_only:
+        result.dorn_front = list(result.front)
+    if out is not None:
+        from dirax.tune.report import write_reports
+
+        result.files = write_reports(result, evaluator, out, image_spp=image_spp)
+    result.seconds = time.monotonic() - started
+    return result
