@@ -203,6 +203,16 @@ def test_budget_stops_at_the_end_of_a_generation(space):
     assert len(sizes) == result.generations and all(n == 10 for n in sizes)
 
 
+def test_a_spent_budget_cuts_generation_zero_after_its_uniform_variants(space):
+    ticks = itertools.count()
+    clock = lambda: 100.0 * next(ticks)  # noqa: E731  the budget is spent at the first look
+    config = GAConfig(population=30, generations=5, budget=50.0)
+    result = Search(space, fake_score, config, clock=clock).run()
+    assert result.stopped == "budget" and result.generations == 1
+    (zero,) = result.populations
+    assert len(zero) == len(Search(space, fake_score, config).initial) < 30
+
+
 def test_failures_score_worst_and_the_search_goes_on(space):
     def flaky(variant):
         if any(g.rule == "mc" for g in variant):

@@ -14,7 +14,10 @@ archive whose Pareto frontier (`frontier.py`) is the result.
   wins, ties broken at random. Every child is repaired (`variants.repair`) and rejected if
   already seen, up to 100 tries.
 - Stopping: after `generations` generations (generation 0 counts), or at the end of the first
-  generation that ends after the wall-clock budget ("short tuning": a generation is never cut).
+  generation that ends after the wall-clock budget ("short tuning": a later generation is
+  never cut). Generation 0 stops filling up with crossovers once the budget is spent, after
+  its all-same variants: with a compile of seconds per variant, a full generation 0 of 40
+  would otherwise take several times a short budget.
 
 Reproducibility. All random choices come from one `numpy` Generator seeded with `seed`, drawn
 in a fixed order. The only other input to the decisions is the Pareto rank of each member of
@@ -198,12 +201,14 @@ class Search:
             bar.update(1)
         return ind
 
-    def _generation_zero(self, bar) -> list[Individual]:
+    def _generation_zero(self, bar, start: float | None = None) -> list[Individual]:
         pop = []
         for v in self.initial:
             self.seen.add(v)
             pop.append(self._evaluate(v, 0, "initial", bar))
-        while len(pop) < self.config.population:
+        while len(pop) < self.config.population and not (
+            start is not None and self._over_budget(start)
+        ):
 
             def make():
                 i, j = self.rng.choice(len(self.initial), size=2, replace=len(self.initial) < 2)
@@ -258,11 +263,11 @@ class Search:
         bar = tqdm(total=total, desc=self.label, disable=not self.progress, leave=False)
         populations = []
         try:
-            pop = self._generation_zero(bar)
+            pop = self._generation_zero(bar, start)
             populations.append([i.index for i in pop])
             g, stopped = 1, "generations"
             while g < c.generations:
-                if c.budget is not None and self.clock() - start >= c.budget:
+                if self._over_budget(start):
                     stopped = "budget"
                     break
                 bar.set_postfix_str(f"gen {g}, front {self._front_size()}")
@@ -272,6 +277,9 @@ class Search:
         finally:
             bar.close()
         return SearchResult(self.archive, g, stopped, self.clock() - start, populations)
+
+    def _over_budget(self, start: float) -> bool:
+        return self.config.budget is not None and self.clock() - start >= self.config.budget
 
     def _front_size(self) -> int:
         return len(non_dominated([i.point for i in self.archive if i.score.ok]))
