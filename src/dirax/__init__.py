@@ -38,6 +38,7 @@ from dirax.dsl.functions import (
     vec4,
 )
 from dirax.dsl.params import ParamRangeWarning, param
+from dirax.dsl.raymarch import RaymarchError, RaymarchingLoop, raymarch
 from dirax.dsl.values import Expr, Vec
 from dirax.errors import (
     DiraxError,
@@ -54,7 +55,9 @@ from dirax.optimize import metrics
 from dirax.optimize.session import FitInterrupted, FitResult, fit
 from dirax.program import Program, program
 from dirax.random_variables import clean_params, with_random_variables
+from dirax.scenes import SceneError, scene
 from dirax.smoothing import smooth
+from dirax.tune import TuneError, TuneResult, tune_smoothing
 
 
 def jax_function(program, width=None, height=None, method="ad", *, shape=None, seed=0):
@@ -77,7 +80,12 @@ __all__ = [
     "ParamRangeWarning",
     "Program",
     "ProgramLoadError",
+    "RaymarchError",
+    "RaymarchingLoop",
+    "SceneError",
     "TraceError",
+    "TuneError",
+    "TuneResult",
     "UnsupportedOpError",
     "Vec",
     "abs",
@@ -110,6 +118,8 @@ __all__ = [
     "pow",
     "program",
     "random",
+    "raymarch",
+    "scene",
     "select",
     "sign",
     "sin",
@@ -118,6 +128,7 @@ __all__ = [
     "sqrt",
     "step",
     "tan",
+    "tune_smoothing",
     "vec2",
     "vec3",
     "vec4",

@@ -15,6 +15,12 @@ as a sampling dimension for Aδ (neighbour values differ), so the rules stay unc
 gradients flow to the scales like to any parameter. The noise is a fixed function of (sample,
 stream, seed): pass a new `seed` per iteration to redraw it, the same seed to reproduce it. Set
 every scale to 0 to render the clean program.
+
+Parameters a ray-marching loop (`dx.raymarch`) depends on never get noise (§3.3.1): its
+gradient rule assumes that the two samples of a half kernel see the same surface, a tangent ray
+or a crease, at nearby 3D points; per-sample jitter of the camera or the geometry would put
+neighbouring samples on different surfaces far apart and break that assumption. They are
+excluded automatically (`dirax.raymarching.loop_params`), besides any named in `exclude`.
 """
 
 from __future__ import annotations
@@ -61,7 +67,10 @@ def with_random_variables(program: Program, scale: float = 1.0, exclude=(), max_
         raise ParamError(f"exclude names no parameter of {program.name!r}: {unknown}")
     if not 0 <= scale <= max_scale:
         raise ParamError(f"the initial noise scale must be in [0, {max_scale}], got {scale}")
+    from dirax.raymarching import loop_params  # on top of the pipeline, like this module
+
     dirac = dirac_params(program.graph)
+    exclude = set(exclude) | loop_params(program.graph)
     noisy = {
         spec.name: [i for i in range(spec.size) if (spec.name, i) in dirac]
         for spec in program.params

@@ -10,6 +10,7 @@ import pytest
 
 import dirax as dx
 from dirax.errors import ProgramLoadError
+from dirax.scenes import SHADER_NAMES
 from dirax.shaders import BUILTINS, DEFAULT_SIZE, default_size, get, olympic_rings
 
 # Geometric parameters shrunk so that each default layout fits the small test image.
@@ -46,7 +47,10 @@ def test_registry_names_every_builtin():
         "olympic_rings_5",
         "celtic_knot",
         "tf_raycast",
+        "tf_raymarch",
+        "siggraph_logo",
         "rope",
+        *SHADER_NAMES,  # the ch. 5 benchmark's base shaders (dirax.scenes)
     }
     for name, program in BUILTINS.items():
         assert isinstance(program, dx.Program)

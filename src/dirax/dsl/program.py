@@ -126,6 +126,9 @@ class ProgramDef:
             )
         names = ("value",) if channels == 0 else tuple(f"channel{i}" for i in range(channels))
         meta = {"channels": channels, "components": tuple(trace.components)}
+        if trace.loops:  # the records, and the outputs they belong to (ir.regions)
+            meta["raymarch"] = tuple(trace.loops)
+            meta["raymarch_outputs"] = outputs
         graph = Graph(self.name, outputs, self.axes, self.params, names, meta=meta)
         return verify(graph)
 

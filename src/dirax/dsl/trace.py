@@ -31,6 +31,7 @@ class Trace:
     next_stream: int = 0
     removed: frozenset[str] = frozenset()  # components traced as their fallback (dsl.components)
     components: list[str] = field(default_factory=list)  # component names, in trace order
+    loops: list = field(default_factory=list)  # ir.regions.MarchLoop records (dx.raymarch)
 
     def __enter__(self) -> Trace:
         self._token = _ACTIVE.set(self)

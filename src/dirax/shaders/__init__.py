@@ -2,13 +2,15 @@
 
 `BUILTINS` maps each name to its `dirax.Program`; `get(name)` looks one up. A program may carry
 `default_size = (width, height)`, the size its default parameters are laid out for; the others
-are laid out for `DEFAULT_SIZE`.
+are laid out for `DEFAULT_SIZE`. The seven base shaders of the ch. 5 smoothing benchmark are
+registered too, on the plane without parallax (`dirax.scenes` builds every variant).
 """
 
 from __future__ import annotations
 
 from dirax.errors import ProgramLoadError
 from dirax.program import Program
+from dirax.scenes import SHADER_NAMES, scene
 from dirax.shaders.celtic_knot import celtic_knot
 from dirax.shaders.circle import circle
 from dirax.shaders.olympic_rings import olympic_rings
@@ -16,7 +18,9 @@ from dirax.shaders.olympic_rings_5 import olympic_rings_5
 from dirax.shaders.rectangle import rectangle
 from dirax.shaders.ring import ring
 from dirax.shaders.rope import rope
+from dirax.shaders.siggraph_logo import siggraph_logo
 from dirax.shaders.tf_raycast import tf_raycast
+from dirax.shaders.tf_raymarch import tf_raymarch
 
 DEFAULT_SIZE = (256, 256)
 
@@ -28,7 +32,10 @@ BUILTINS: dict[str, Program] = {
     "olympic_rings_5": olympic_rings_5,
     "celtic_knot": celtic_knot,
     "tf_raycast": tf_raycast,
+    "tf_raymarch": tf_raymarch,
+    "siggraph_logo": siggraph_logo,
     "rope": rope,
+    **{name: scene(name) for name in SHADER_NAMES},
 }
 
 
@@ -58,5 +65,7 @@ __all__ = [
     "rectangle",
     "ring",
     "rope",
+    "siggraph_logo",
     "tf_raycast",
+    "tf_raymarch",
 ]

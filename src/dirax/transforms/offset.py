@@ -11,6 +11,7 @@ from __future__ import annotations
 from dirax.ir.graph import Graph, ParamSpec, copy_into
 from dirax.ir.node import GraphBuilder, Node
 from dirax.ir.ops import Op
+from dirax.ir.regions import copy_loops
 from dirax.ir.verify import verify
 
 OFFSET_PARAM = "__offset"
@@ -30,6 +31,7 @@ def with_axis_offsets(graph: Graph) -> Graph:
         return b.node(Op.ADD, b.leaf(Op.AXIS, node.arg), shift)
 
     new = copy_into(b, graph, shifted)
+    meta = copy_loops(b, graph, new, shifted)  # ray-marching loop records follow the copy
     return verify(
         Graph(
             f"{graph.name}.offset",
@@ -38,6 +40,6 @@ def with_axis_offsets(graph: Graph) -> Graph:
             (*graph.params, spec),
             graph.output_names,
             inputs=graph.inputs,
-            meta=dict(graph.meta),
+            meta=meta,
         )
     )

@@ -45,6 +45,9 @@ class AdeltaContext(SweepContext):
     product_rule: str = "symmetric"  # or "biased" (Eq. 2.12 for every product)
     flips: dict[int, Flip] = field(default_factory=dict)
     jumps: dict[int, Node] = field(default_factory=dict)  # condition id -> sum of select jumps
+    # condition id -> where a ray-marching loop's own rule counts this select's jump instead
+    # (adelta.raymarch.select_gates)
+    loop_gates: dict[int, Node] = field(default_factory=dict)
     _nb: dict[int, Node] = field(default_factory=dict)
 
     def before(self, node: Node) -> None:
@@ -146,6 +149,9 @@ def _select(ctx: AdeltaContext, node: Node, adj: Node):
     if node.dtype is not DType.FLOAT or not (ctx.varies(cond) and ctx.dep.params[cond.id]):
         return grads  # no jump can be sampled along the grid
     jump = ctx.mul(adj, ctx.sub(ctx.nb(left), ctx.nb(right)))
+    gate = ctx.loop_gates.get(cond.id)
+    if gate is not None:  # a geometry discontinuity: the loop rule counts this jump
+        jump = ctx.where(gate, zero, jump)
     ctx.jumps[cond.id] = ctx.add(ctx.jumps[cond.id], jump) if cond.id in ctx.jumps else jump
     return grads
 

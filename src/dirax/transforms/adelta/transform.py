@@ -12,6 +12,10 @@ forward values are shared, neighbours are NEIGHBOR reads of them). Per instantia
    loses, and axis 0 is kept when no axis saw anything).
 
 Parameters that no discontinuity depends on (non-Dirac) get plain AD, in the same graph.
+
+Ray-marching loops (`MarchLoop` records, ir.regions) are not differentiated through their
+iterations: every sweep cuts at the loop outputs, AD runs at the last iterate, and the geometry
+discontinuities get the implicit-function-theorem rule of `adelta.raymarch` (Eqs. 3.6 / 3.10).
 """
 
 from __future__ import annotations
@@ -24,7 +28,25 @@ from dirax.ir.node import GraphBuilder, Node
 from dirax.ir.ops import Op
 from dirax.ir.verify import verify
 from dirax.transforms.ad import VJP_RULES
+from dirax.transforms.adelta.raymarch import (
+    loop_dependence,
+    loop_gates,
+    loop_seeds,
+    read_back,
+    select_gates,
+)
 from dirax.transforms.adelta.rules import ADELTA_RULES, NOTHING_SAMPLED, AdeltaContext
+from dirax.transforms.raymarch import (
+    LoopCut,
+    continuous,
+    cutting,
+    live_loops,
+    loop_ad,
+    mask_invalid,
+    merge,
+    output_ids,
+    with_loop_nodes,
+)
 from dirax.transforms.reverse import (
     SweepContext,
     cotangent_seeds,
@@ -57,11 +79,17 @@ class _Half:
 def adelta_transform(graph: Graph, options: AdeltaOptions = AdeltaOptions()) -> Graph:
     """The Aδ gradient graph of `graph`: same interface as transforms.ad.ad_transform."""
     b = GraphBuilder()
-    dep = analyze(graph)
-    new = copy_into(b, graph)
+    loops = live_loops(graph)
+    full = with_loop_nodes(graph, loops)  # the graph plus the nodes its loop records name
+    dep = analyze(full)
+    new = copy_into(b, full)
     names, seeds = cotangent_seeds(b, graph, dep)
-    grads = sweep(SweepContext(b, graph, new, dep), VJP_RULES, seeds)  # non-Dirac: plain AD
+    plain = SweepContext(b, full, new, dep)
+    # non-Dirac parameters: plain AD (at the last iterate of each loop)
+    grads = loop_ad(plain, loops, VJP_RULES, seeds) if loops else sweep(plain, VJP_RULES, seeds)
     dirac = sorted(dirac_params(graph, dep))
+    deps = loop_dependence(full, loops) if loops else {}
+    cots = [(o, b.leaf(Op.INPUT, n)) for o, n in zip(graph.outputs, names, strict=True)]
     axes = options.axes if options.axes is not None else tuple(range(len(graph.axes)))
     if dirac and axes:
         per_axis = []
@@ -69,9 +97,9 @@ def adelta_transform(graph: Graph, options: AdeltaOptions = AdeltaOptions()) -> 
             halves = []
             for side in (-1, 1):
                 ctx = AdeltaContext(
-                    b, graph, new, dep, axis=axis, offset=side, product_rule=options.product_rule
+                    b, full, new, dep, axis=axis, offset=side, product_rule=options.product_rule
                 )
-                found = sweep(ctx, ADELTA_RULES, seeds)
+                found = _instantiate(ctx, loops, seeds, deps, cots)
                 count, smallest = ctx.summary()
                 halves.append(_Half(found, count, smallest))
             per_axis.append(_combine_halves(b, halves, dirac, options.nullify))
@@ -79,6 +107,7 @@ def adelta_transform(graph: Graph, options: AdeltaOptions = AdeltaOptions()) -> 
         grads.update(chosen_grads)
     else:
         chosen = b.const(float(axes[0]) if axes else 0.0)
+    grads = mask_invalid(b, new, loops, grads, len(graph.axes))
     out = summed_graph(graph, f"{graph.name}.adelta", b, grads, names, stencil_radius(graph))
     out.meta["dirac"] = tuple(dirac)
     if options.emit_axis_choice:  # a field output, not summed
@@ -92,6 +121,22 @@ def adelta_transform(graph: Graph, options: AdeltaOptions = AdeltaOptions()) -> 
             meta=out.meta,
         )
     return verify(out)
+
+
+def _instantiate(ctx: AdeltaContext, loops, seeds, deps, cots) -> dict:
+    """One half kernel's parameter adjoints: the Aδ sweep, then (with loops) the loop rule's
+    Dirac seeds and the AD at the last iterate, in plain sweeps."""
+    if not loops:
+        return sweep(ctx, ADELTA_RULES, seeds)
+    gates = loop_gates(ctx, loops)
+    ctx.loop_gates = select_gates(ctx, deps, gates)
+    state = LoopCut(output_ids(loops))
+    found = sweep(ctx, cutting(ADELTA_RULES, state), seeds)
+    here, there = loop_seeds(ctx, loops, gates, deps, cots)
+    merge(found, continuous(ctx, loops, VJP_RULES, state.adj, here), ctx.b)
+    if there:
+        merge(found, read_back(ctx, continuous(ctx, loops, VJP_RULES, {}, there)), ctx.b)
+    return found
 
 
 def _combine_halves(b: GraphBuilder, halves: list[_Half], dirac, nullify: bool):

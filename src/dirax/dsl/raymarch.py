@@ -1,0 +1,286 @@
+"""`dx.raymarch`: the RaymarchingLoop primitive of dissertation §3.1, traced into plain IR.
+
+The user gives a signed distance function `sdf` (a Python function of a vec3 position returning
+a distance, or a (distance, label) pair; it may close over parameters and use dx.min / dx.max /
+dx.abs for CSG), a ray origin o and a direction d per sample. Tracing:
+
+1. the SDF body is traced once on placeholder positions (INPUT leaves that never reach the
+   program), with its gradient in the position (`transforms.ad.node_vjp`) and its "flipped"
+   twin f1, in which the min/max node with the closest decision |a - b| (ties: the one nearer
+   the leaves) and every min/max that chose the same operand take their other operand
+   (§3.1.4.3: O(n) in the number of min/max nodes);
+2. the sphere-tracing loop is unrolled at trace time: `steps` times p = o + t d,
+   t <- min(t + f(p), t_max), tracking the t of the closest approach |f|; the march hits where
+   that distance is below 4e-4 t (the dissertation's test). A NaN distance anywhere along the
+   march (it makes t NaN from there on), or a zero-length direction, makes the sample
+   invalid: it renders as a miss;
+3. the body is instantiated again at the final position p = o + t d: the normal (the SDF's
+   gradient there), the label, and, for the gradient, f0, f1, their derivatives in t and in the
+   sampling axes with t fixed, and the decision of every min/max.
+
+With gradient="implicit" (the default) the loop is recorded as an `ir.regions.MarchLoop` in the
+program's meta: the ad and adelta transforms then never differentiate the iterations (the
+implicit-function-theorem rule, transforms.raymarch and transforms.adelta.raymarch). With
+gradient="unrolled" no record is written, so every transform differentiates the unrolled loop
+with its general rules (for comparison; a long tape).
+"""
+
+from __future__ import annotations
+
+from dirax.dsl import functions as fn
+from dirax.dsl.trace import active_trace, trace_error
+from dirax.dsl.values import Expr, Vec, as_node, is_number, trace_of
+from dirax.errors import TraceError
+from dirax.ir.graph import topo_order
+from dirax.ir.node import GraphBuilder, Node
+from dirax.ir.ops import DType, Op
+from dirax.ir.regions import MarchLoop
+from dirax.transforms.ad import node_vjp
+
+GRADIENTS = ("implicit", "unrolled")
+HIT_RATIO = 4e-4  # hit where the closest distance < HIT_RATIO * t (the dissertation's code)
+FAR = 1e30  # "no approach yet"
+
+
+class RaymarchError(TraceError):
+    """A `dx.raymarch` call that cannot be traced: a bad SDF, step count, ray or option."""
+
+
+def _fail(message: str) -> RaymarchError:
+    return RaymarchError(str(trace_error(message)))
+
+
+def substitute(b: GraphBuilder, order, roots, mapping: dict[int, Node]) -> list[Node]:
+    """`roots` rebuilt with the nodes of `mapping` (id -> node) replaced; `order` is a topological
+    order covering the roots. Nodes that do not depend on a replaced node are kept as they are."""
+    new = dict(mapping)
+    for node in order:
+        if node.id in new or not node.src:
+            continue
+        src = [new.get(s.id, s) for s in node.src]
+        if any(a is not s for a, s in zip(src, node.src, strict=True)):
+            new[node.id] = b.node(node.op, *src, arg=node.arg, loc=node.loc)
+    return [new.get(r.id, r) for r in roots]
+
+
+class _Body:
+    """An SDF traced once on placeholder positions, to be instantiated at any position."""
+
+    def __init__(self, trace, sdf, index: int):
+        b = trace.builder
+        self.b = b
+        self.placeholders = [b.leaf(Op.INPUT, f"raymarch{index}:p{i}") for i in range(3)]
+        out = sdf(Vec(*[Expr(n, trace) for n in self.placeholders]))
+        label = None
+        if isinstance(out, tuple) and len(out) == 2:
+            out, label = out
+        if isinstance(out, Vec):
+            raise _fail(
+                f"the SDF given to dx.raymarch returned a vec{len(out)}; it must return one "
+                "signed distance (a scalar), or a (distance, label) pair"
+            )
+        if not (is_number(out) or (isinstance(out, Expr) and not out.is_bool)):
+            raise _fail(
+                "the SDF given to dx.raymarch must return a signed distance (a number or a "
+                f"traced scalar), got {type(out).__name__}"
+                + (" (a condition)" if isinstance(out, Expr) else "")
+            )
+        if label is not None and not (
+            is_number(label) or (isinstance(label, Expr) and not label.is_bool)
+        ):
+            raise _fail("the label an SDF returns must be a scalar (e.g. dx.select(a < b, 0, 1))")
+        self.dist = as_node(out, trace)
+        self.label = None if label is None else as_node(label, trace)
+        self.grad = node_vjp(b, self.dist, self.placeholders)
+        self.decisions, self.flipped = self._flipped()
+        self.grad1 = node_vjp(b, self.flipped, self.placeholders)
+        roots = [self.dist, self.flipped, *self.grad, *self.grad1, *self.decisions]
+        if self.label is not None:
+            roots.append(self.label)
+        self.order = topo_order(roots)
+        self.dist_order = topo_order([self.dist])
+
+    def _depends(self, order) -> set[int]:
+        ids = {p.id for p in self.placeholders}
+        for node in order:
+            if any(s.id in ids for s in node.src):
+                ids.add(node.id)
+        return ids
+
+    def _flipped(self) -> tuple[tuple[Node, ...], Node]:
+        """(decision of each min/max, the SDF with the closest decision inverted)."""
+        b = self.b
+        order = topo_order([self.dist])
+        varying = self._depends(order)
+        mm = [n for n in order if n.op in (Op.MIN, Op.MAX) and n.id in varying]
+        if not mm:
+            return (), self.dist
+        # min(a, b) takes a where a <= b, max(a, b) where a >= b (as the AD rules break ties)
+        decisions = [b.node(Op.LE if n.op is Op.MIN else Op.GE, *n.src) for n in mm]
+        gaps = [b.node(Op.ABS, b.node(Op.SUB, *n.src)) for n in mm]
+        closest = gaps[0]
+        for g in gaps[1:]:
+            closest = b.node(Op.MIN, closest, g)
+        # c*: the first (nearest the leaves) min/max whose gap is the smallest
+        star, earlier = [], b.const(False)
+        for g in gaps:
+            s = b.node(Op.AND, b.node(Op.LE, g, closest), b.node(Op.NOT, earlier))
+            star.append(s)
+            earlier = b.node(Op.OR, earlier, s)
+        # invert every min/max that chose the operand c* chose (c* itself included)
+        users: dict[int, list[tuple[int, bool]]] = {}
+        for j, n in enumerate(mm):
+            for is_a, operand in ((True, n.src[0]), (False, n.src[1])):
+                users.setdefault(operand.id, []).append((j, is_a))
+
+        def chose(j: int, is_a: bool) -> Node:
+            return decisions[j] if is_a else b.node(Op.NOT, decisions[j])
+
+        flips = [b.const(False)] * len(mm)
+        for k, n in enumerate(mm):
+            for is_a, operand in ((True, n.src[0]), (False, n.src[1])):
+                picked = b.node(Op.AND, star[k], chose(k, is_a))
+                for j, j_is_a in users[operand.id]:
+                    flips[j] = b.node(Op.OR, flips[j], b.node(Op.AND, picked, chose(j, j_is_a)))
+        index = {n.id: j for j, n in enumerate(mm)}
+        new: dict[int, Node] = {}
+        for node in order:
+            if not node.src or node.id not in varying:
+                continue
+            src = [new.get(s.id, s) for s in node.src]
+            same = b.node(node.op, *src, arg=node.arg, loc=node.loc)
+            if node.id in index:
+                other = b.node(Op.MAX if node.op is Op.MIN else Op.MIN, *src, loc=node.loc)
+                same = b.node(Op.SELECT, flips[index[node.id]], other, same)
+            new[node.id] = same
+        return tuple(decisions), new.get(self.dist.id, self.dist)
+
+    def at(self, roots, position: list[Node], order=None) -> list[Node]:
+        mapping = {p.id: q for p, q in zip(self.placeholders, position, strict=True)}
+        return substitute(self.b, order or self.order, roots, mapping)
+
+
+def _vec3(value, what: str) -> Vec:
+    if isinstance(value, tuple | list) and len(value) == 3:
+        value = Vec(*value)
+    if not isinstance(value, Vec) or len(value) != 3:
+        got = f"a vec{len(value)}" if isinstance(value, Vec) else type(value).__name__
+        raise _fail(f"dx.raymarch's {what} must be a vec3, got {got}")
+    return value
+
+
+class RaymarchingLoop:
+    """A sphere-traced ray per sample: `.t`, `.hit` (bool), `.position`, `.normal` (unit),
+    `.label` (None unless the SDF returns one), `.distance` (the closest approach |f|) and
+    `.invalid` (bool: NaN SDF along the march or a zero-length direction; such samples are
+    misses and get no gradient). See the module docstring and docs/raymarch.md."""
+
+    def __init__(
+        self,
+        sdf,
+        origin,
+        direction,
+        steps: int = 64,
+        t_max: float = 100.0,
+        t_min: float = 0.0,
+        gradient: str = "implicit",
+    ):
+        if not callable(sdf):
+            raise _fail(f"dx.raymarch needs an SDF function of a vec3, got {type(sdf).__name__}")
+        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+            raise _fail(f"dx.raymarch needs steps >= 1 (an integer), got {steps!r}")
+        if gradient not in GRADIENTS:
+            raise _fail(f"gradient must be one of {GRADIENTS}, got {gradient!r}")
+        for name, value in (("t_max", t_max), ("t_min", t_min)):
+            if not is_number(value):
+                raise _fail(f"dx.raymarch's {name} must be a number, got {type(value).__name__}")
+        if not float(t_max) > float(t_min):
+            raise _fail(f"dx.raymarch needs t_max > t_min, got t_max={t_max}, t_min={t_min}")
+        o, d = _vec3(origin, "origin"), _vec3(direction, "direction")
+        if all(is_number(c) for c in d) and sum(float(c) ** 2 for c in d) == 0.0:
+            raise _fail("dx.raymarch's direction has length 0; give each ray a direction")
+        trace = trace_of(o, d) or active_trace("dx.raymarch")
+        b = trace.builder
+        index = len(trace.loops)
+        body = _Body(trace, sdf, index)
+
+        def dist_at(p: Vec) -> Expr:
+            nodes = [as_node(c, trace) for c in p]
+            return Expr(body.at([body.dist], nodes, body.dist_order)[0], trace)
+
+        # the sphere-tracing loop, unrolled. A NaN distance makes t NaN for the rest of the
+        # march (min propagates NaN), so one test at the end finds it; the closest approach
+        # never takes a NaN (NaN < x is false). t's bound is max(t_max, t_best) = t_max: the
+        # same value, but each step then reads the previous step's tracking, so an
+        # interpreter that evaluates the nodes depth-first finishes each step before the
+        # next (memory does not grow with the step count)
+        t, t_best, closest = float(t_min), float(t_min), FAR
+        for _ in range(steps):
+            dist = dist_at(o + d * t)
+            gap = fn.abs(dist)
+            better = gap < closest
+            t_best = fn.select(better, t, t_best)
+            closest = fn.select(better, gap, closest)
+            t = fn.min(t + dist, fn.max(float(t_max), t_best))
+        bad = (fn.dot(d, d) <= 0.0) | (t != t)
+        bad_node = as_node(bad, trace, DType.BOOL)
+        bad = Expr(bad_node, trace)
+        converged = (closest < HIT_RATIO * t_best) & ~bad
+        # outputs, sanitised: an invalid sample is a miss at t_max with a zero normal
+        t_hat = fn.select(bad, float(t_max), t_best)
+        hit_f = fn.select(converged, 1.0, 0.0)
+        t_node, hit_node = as_node(t_hat, trace), as_node(hit_f, trace)
+        p_hat = [as_node(c, trace) for c in (o + d * Expr(t_node, trace))]
+        grad = [Expr(g, trace) for g in body.at(body.grad, p_hat)]
+        grad = Vec(*[fn.select(bad, 0.0, g) for g in grad])
+        label = None
+        if body.label is not None:
+            label = fn.select(bad, 0.0, Expr(body.at([body.label], p_hat)[0], trace))
+        self.t = Expr(t_node, trace)
+        self.hit = Expr(hit_node, trace) > 0.5
+        self.position = o + d * self.t
+        self.normal = grad / fn.max(fn.length(grad), 1e-12)
+        self.label = label
+        self.distance = closest
+        self.invalid = bad
+        self.steps = steps
+        self.gradient = gradient
+        if gradient == "unrolled":
+            return
+        # what the implicit-function-theorem rule reads (ir.regions.MarchLoop)
+        f0, f1 = body.at([body.dist, body.flipped], p_hat)
+        g0 = [as_node(c, trace) for c in grad]
+        axes = [b.leaf(Op.AXIS, i) for i in range(len(trace.axes))]
+        gd0, *fx0 = node_vjp(b, f0, [t_node, *axes])
+        gd1, *fx1 = node_vjp(b, f1, [t_node, *axes])
+        raw = Vec(*[Expr(g, trace) for g in body.at(body.grad, p_hat)])
+        cos = fn.abs(Expr(gd0, trace)) / (fn.length(raw) * fn.length(d) + 1e-20)
+        outputs = [t_node, hit_node, *g0]
+        if label is not None:
+            outputs.append(as_node(label, trace))
+        unique = list({n.id: n for n in outputs}.values())
+        trace.loops.append(
+            MarchLoop(
+                index=index,
+                t=t_node,
+                hit=hit_node,
+                outputs=tuple(unique),
+                f0=f0,
+                f1=f1,
+                cos=as_node(cos, trace),
+                gd0=gd0,
+                gd1=gd1,
+                fx0=tuple(fx0),
+                fx1=tuple(fx1),
+                decisions=tuple(body.at(list(body.decisions), p_hat)),
+                invalid=bad_node,
+            )
+        )
+
+
+def raymarch(
+    sdf, origin, direction, steps=64, t_max=100.0, t_min=0.0, gradient="implicit"
+) -> RaymarchingLoop:
+    """Sphere-trace `sdf` along origin + t * direction (per sample) in `steps` steps; see
+    `RaymarchingLoop` for what the result holds, and docs/raymarch.md."""
+    return RaymarchingLoop(sdf, origin, direction, steps, t_max, t_min, gradient)
