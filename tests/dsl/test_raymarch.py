@@ -101,3 +101,19 @@ def test_graph_grows_linearly_with_the_step_count():
     n4, n16, n28 = nodes(4), nodes(16), nodes(28)
     assert n28 - n16 == n16 - n4  # the same nodes per step: one SDF body and the bookkeeping
     assert (n16 - n4) / 12 <= 20
+
+
+def test_smoothing_drops_the_loop_records_and_smooths_the_unrolled_loop():
+    import warnings
+
+    from dirax.compile import compile_graph
+
+    assert march_loops(compile_graph(sphere).meta)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # comparisons without a rule fall back to MC
+        aa = dx.smooth(sphere, rule="none")
+        graph = aa.graph()
+        img = aa.render(W, W, backend="numpy")
+    assert not march_loops(graph.meta) and "raymarch_outputs" not in graph.meta
+    hit = sphere.render(W, W, backend="numpy")[..., 0]
+    assert np.isfinite(img).all() and np.mean(np.abs(img[..., 0] - hit) > 0.5) < 0.02

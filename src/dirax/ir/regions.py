@@ -88,6 +88,12 @@ def march_loops(meta: dict) -> tuple[MarchLoop, ...]:
     return tuple(meta.get("raymarch", ()))
 
 
+def without_loops(meta: dict) -> dict:
+    """`meta` without loop records: for a pass whose output is not a copy of the graph (a
+    smoothed graph's nodes are statistics, not the loop's values), so no record can follow."""
+    return {k: v for k, v in meta.items() if k not in ("raymarch", "raymarch_outputs")}
+
+
 def copy_loops(builder, graph, new: dict[int, Node], leaf=None) -> dict:
     """`graph.meta` with its loop records rebuilt in `builder`, for a pass that copied `graph`
     with `copy_into(builder, graph, leaf)` into `new` (old node id -> new node; extended in

@@ -26,6 +26,7 @@ import numpy as np
 from dirax.ir.graph import Graph, copy_into
 from dirax.ir.node import GraphBuilder
 from dirax.ir.ops import Op
+from dirax.ir.regions import without_loops
 from dirax.ir.verify import verify
 from dirax.tune.variants import TuneError
 
@@ -66,7 +67,7 @@ def point_graph(graph: Graph, time_param: str | None) -> Graph:
             graph.params,
             graph.output_names,
             inputs=tuple(graph.inputs) + tuple(names),
-            meta=dict(graph.meta),
+            meta=without_loops(graph.meta),  # scored forward only: no loop gradients
         )
     )
 

@@ -32,6 +32,7 @@ from dirax.errors import SmoothingError, warn_user
 from dirax.ir.graph import Graph
 from dirax.ir.node import GraphBuilder, Node
 from dirax.ir.ops import DType, Op
+from dirax.ir.regions import without_loops
 from dirax.ir.verify import verify
 from dirax.transforms.smooth.context import SmoothContext, Stat
 from dirax.transforms.smooth.mc import Sampler, mc_groups
@@ -303,7 +304,7 @@ def _output_graph(ctx: SmoothContext, graph: Graph, with_variance: bool) -> Grap
     if with_variance:
         outputs += [ctx.stats[o.id].var for o in graph.outputs]
         names += [f"{name}.var" for name in graph.output_names]
-    meta = {**graph.meta, "smoothed": True}
+    meta = {**without_loops(graph.meta), "smoothed": True}  # the loop is smoothed unrolled
     return Graph(
         f"{graph.name}.smooth",
         tuple(outputs),
