@@ -202,7 +202,8 @@ def main(argv=None) -> int:
     text = report(rows, args, time.monotonic() - start)
     print(text)
     if args.write:
-        common.update_section(SECTION, text)
+        # the 21-scene run is its own section, beside the 7 base shaders'
+        common.update_section(SECTION + ("_all" if args.all else ""), text)
     return 0
 
 
