@@ -155,3 +155,16 @@ def test_render_scale_draws_the_whole_layout_smaller(capsys, tmp_path):
     assert np.mean(np.abs(a - b)) < 12  # the same picture, sampled 4x coarser
     assert main(["render", "circle", "--scale", "0", "-o", str(small)]) == 2
     assert "--scale must be in (0, 16]" in capsys.readouterr().err
+
+
+def test_list_shows_each_programs_first_sentence():
+    from dirax.cli import _first_line
+
+    doc = """A disk lit by one
+    directional light (see ch. 5 of the text). More detail.
+
+    Second paragraph."""
+    assert _first_line(doc) == "A disk lit by one directional light (see ch. 5 of the text)."
+    assert _first_line(None) == "(no description)"
+    long = _first_line("word " * 40)
+    assert long.endswith(" ...") and len(long) <= 114

@@ -43,8 +43,16 @@ _JSON_KINDS = {
 
 
 def _first_line(doc: str | None) -> str:
-    lines = [line.strip() for line in (doc or "").strip().splitlines()]
-    return lines[0] if lines and lines[0] else "(no description)"
+    """The docstring's first sentence (lines of its first paragraph joined, up to a full stop
+    before a capital), cut at a word near 110 characters."""
+    paragraph = " ".join((doc or "").strip().split("\n\n")[0].split())
+    if not paragraph:
+        return "(no description)"
+    end = re.search(r"\.\s+(?=[A-Z])", paragraph)
+    sentence = paragraph if end is None else paragraph[: end.start() + 1]
+    if len(sentence) <= 110:
+        return sentence
+    return sentence[:110].rsplit(" ", 1)[0].rstrip(",;:") + " ..."
 
 
 def _count(program) -> str:
