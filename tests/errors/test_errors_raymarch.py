@@ -75,8 +75,9 @@ def test_a_zero_direction_at_some_samples_is_invalid_there_and_gets_no_gradient(
 
 
 @pytest.mark.filterwarnings("error::dirax.NonFiniteWarning")
+@pytest.mark.parametrize("backend", ["numpy", "jax"])
 @pytest.mark.parametrize("method", ["adelta", "ad"])
-def test_a_nan_sdf_at_some_samples_is_reported_and_never_makes_a_nan_gradient(method):
+def test_a_nan_sdf_at_some_samples_is_reported_and_never_makes_a_nan_gradient(method, backend):
     """The SDF is NaN below y = -0.5 (0 * log of a negative number): those rays are invalid.
     The render is finite (they are misses), `invalid_pixels` reports them, and the gradient is
     finite, with zero density at them."""
@@ -89,7 +90,7 @@ def test_a_nan_sdf_at_some_samples_is_reported_and_never_makes_a_nan_gradient(me
     bad = invalid_pixels(prog, W, W)
     assert bad.sum() == W * 7 and bad[-1].all() and not bad[0].any()  # rows with y < -0.5
     assert np.all(img[bad] == 0.0)
-    grads = prog.vjp({}, np.ones((W, W), np.float32), method=method, backend="numpy")
+    grads = prog.vjp({}, np.ones((W, W), np.float32), method=method, backend=backend)
     assert np.isfinite(float(grads["r"]))
-    density = gradient_map(prog, {}, "r", (W, W), method=method, backend="numpy")
+    density = gradient_map(prog, {}, "r", (W, W), method=method, backend=backend)
     assert np.isfinite(density).all() and np.all(density[bad] == 0.0)

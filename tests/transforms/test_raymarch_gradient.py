@@ -248,3 +248,67 @@ def test_passes_that_copy_a_graph_carry_its_loop_record_or_fail_loudly():
     stale = Graph("stale", tuple(new[o.id] for o in g.outputs), g.axes, g.params, meta=g.meta)
     with pytest.raises(IRVerificationError, match="copy_loops"):
         adelta_transform(stale)
+
+
+# --- edges that are not there: misses, constant loop outputs ------------------------------------
+
+WM, SM = 32, 0.08
+
+
+def _orthographic(x, y):
+    return dx.vec3((x - WM / 2) * SM, (WM / 2 - y) * SM, -3.0), dx.vec3(0.0, 0.0, 1.0)
+
+
+def test_two_misses_with_different_decisions_are_no_edge():
+    """Missing rays take their min decision at the closest approach; where that flips between
+    two misses over a varying background nothing visible moves, so no density (AD gives 0)."""
+
+    @dx.program(params={"r": dx.param(0.5)})
+    def two(x, y, p):
+        o, d = _orthographic(x, y)
+
+        def sdf(q):
+            a = dx.length(q - dx.vec3(-0.7, 0.3, 0.0)) - p.r
+            return dx.min(a, dx.length(q - dx.vec3(0.8, -0.2, 0.5)) - 0.4)
+
+        h = dx.raymarch(sdf, o, d, steps=40, t_max=10.0)
+        return dx.select(h.hit, 1.0, 0.02 * x + 0.01 * y)
+
+    from scipy.ndimage import binary_dilation
+
+    hit = two.render(WM, WM, backend="numpy", dtype=np.float64) >= 0.999
+    far = ~binary_dilation(hit, iterations=3)
+    density = gradient_map(two, {}, "r", (WM, WM), method="adelta", backend="numpy")
+    density = np.asarray(density).reshape(WM, WM)
+    assert hit.any() and far.any()
+    assert np.count_nonzero(density[far]) == 0
+    assert density[~far].sum() > 0  # the silhouettes still get their rate
+
+
+def test_a_constant_normal_component_does_not_tie_the_program_to_the_loop():
+    """A cylinder's SDF gradient has a constant z component (CONST 0.0, shared by hash-consing
+    with the rest of the program); a channel that never reads the loop gets no r gradient."""
+
+    @dx.program(params={"r": dx.param(0.7), "e": dx.param(0.3)})
+    def cylinder(x, y, p):
+        o, d = _orthographic(x, y)
+        h = dx.raymarch(lambda q: dx.length(dx.vec2(q.x, q.z)) - p.r, o, d, steps=32, t_max=10.0)
+        overlay = dx.select((x - WM / 2) * SM > p.e, 0.25, 0.0)
+        return dx.vec2(dx.select(h.hit, 1.0, 0.0), 0.5 * (x * SM) ** 2 + overlay)
+
+    cot = np.zeros((WM, WM, 2), np.float32)
+    cot[..., 1] = 1.0  # only the channel without the loop
+    grads = cylinder.vjp({}, cot, method="adelta", backend="numpy")
+    assert float(np.ravel(grads["r"])[0]) == 0.0
+    assert float(np.ravel(grads["e"])[0]) != 0.0  # its own edge still has a gradient
+
+
+def test_jax_gradient_matches_the_numpy_reference():
+    """Fitting runs the loop rule on JAX (float32): the same gradients as the NumPy reference
+    (the NaN case on JAX is in tests/errors/test_errors_raymarch.py)."""
+    program = sphere_program("ortho", steps=40)
+    params = {"r": 0.9, "c": (0.07, -0.03, 0.1)}
+    ref = program.vjp(params, ONES, method="adelta", backend="numpy")
+    got = program.vjp(params, ONES, method="adelta", backend="jax")
+    for name in ref:
+        np.testing.assert_allclose(got[name], ref[name], rtol=2e-3, atol=2e-3 * abs(ref["r"]))

@@ -258,7 +258,9 @@ class RaymarchingLoop:
         outputs = [t_node, hit_node, *g0]
         if label is not None:
             outputs.append(as_node(label, trace))
-        unique = list({n.id: n for n in outputs}.values())
+        # a constant output (a normal component of a plane, a fixed label) is a hash-consed
+        # CONST shared with the rest of the program: it is no loop output
+        unique = [n for n in {n.id: n for n in outputs}.values() if n.src]
         trace.loops.append(
             MarchLoop(
                 index=index,

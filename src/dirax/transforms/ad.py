@@ -196,7 +196,7 @@ def ad_transform(graph: Graph) -> Graph:
     new = copy_into(b, full)
     names, seeds = cotangent_seeds(b, graph, dep)
     grads = loop_ad(SweepContext(b, full, new, dep), loops, VJP_RULES, seeds)
-    grads = mask_invalid(b, new, loops, grads, len(graph.axes))
+    grads = mask_invalid(b, new, loops, grads, len(graph.axes), 0)
     out = summed_graph(graph, f"{graph.name}.ad", b, grads, names, stencil_radius(graph))
     return verify(out)
 

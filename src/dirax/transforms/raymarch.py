@@ -146,8 +146,11 @@ def loop_ad(ctx: SweepContext, loops, vjp_rules: dict[Op, Rule], seeds: dict[int
     return merge(found, continuous(ctx, loops, vjp_rules, state.adj), ctx.b)
 
 
-def mask_invalid(b: GraphBuilder, new: dict[int, Node], loops, grads: dict, n_axes: int) -> dict:
-    """Zero every gradient density at samples within INVALID_RADIUS of an invalid march."""
+def mask_invalid(
+    b: GraphBuilder, new: dict[int, Node], loops, grads: dict, n_axes: int, radius: int
+) -> dict:
+    """Zero every gradient density at samples within `radius` of an invalid march (AD reads no
+    neighbour: 0; the Aδ loop rule reads INVALID_RADIUS along each axis)."""
     if not loops:
         return grads
     bad = None
@@ -156,7 +159,7 @@ def mask_invalid(b: GraphBuilder, new: dict[int, Node], loops, grads: dict, n_ax
         bad = here if bad is None else b.node(Op.OR, bad, here)
     near = bad
     for axis in range(n_axes):
-        for offset in range(1, INVALID_RADIUS + 1):
+        for offset in range(1, radius + 1):
             for sign in (-1, 1):
                 near = b.node(Op.OR, near, b.node(Op.NEIGHBOR, bad, arg=(axis, sign * offset)))
     zero = b.const(0.0)

@@ -112,17 +112,23 @@ def _near_crease(ctx: AdeltaContext, loop: MarchLoop, read) -> Node:
 
 def loop_gates(ctx: AdeltaContext, loops: tuple[MarchLoop, ...]) -> dict[int, Node]:
     """Per loop index: where this half kernel samples the loop's geometry discontinuity (the
-    hit flag or a min/max decision of the SDF at the final position differs, §3.1.4.1), both
-    samples valid."""
+    hit flag differs, or both rays hit and a min/max decision of the SDF at the final
+    position differs, §3.1.4.1), both samples valid. Two missing rays take their decisions at
+    their closest approach: a change there is no visible edge, and counting it would read the
+    background's own variation as a jump."""
     b = ctx.b
     gates = {}
     for loop in loops:
         half = ctx.const(0.5)
-        sampled = ctx.xor(
-            b.node(Op.GT, ctx.of(loop.hit), half), b.node(Op.GT, ctx.nb(loop.hit), half)
+        hit_here, hit_there = (
+            b.node(Op.GT, ctx.of(loop.hit), half),
+            b.node(Op.GT, ctx.nb(loop.hit), half),
         )
+        sampled = ctx.xor(hit_here, hit_there)
+        both_hit = b.node(Op.AND, hit_here, hit_there)
         for decision in loop.decisions:
-            sampled = b.node(Op.OR, sampled, ctx.xor(ctx.of(decision), ctx.nb(decision)))
+            changed = ctx.xor(ctx.of(decision), ctx.nb(decision))
+            sampled = b.node(Op.OR, sampled, b.node(Op.AND, both_hit, changed))
         valid = b.node(Op.NOT, b.node(Op.OR, ctx.of(loop.invalid), ctx.nb(loop.invalid)))
         gates[loop.index] = b.node(Op.AND, sampled, valid)
     return gates
@@ -130,7 +136,8 @@ def loop_gates(ctx: AdeltaContext, loops: tuple[MarchLoop, ...]) -> dict[int, No
 
 def loop_dependence(graph, loops: tuple[MarchLoop, ...]) -> dict[int, frozenset[int]]:
     """Per node id of `graph`: the indices of the loops whose outputs it depends on."""
-    owner = {u.id: loop.index for loop in loops for u in loop.outputs}
+    # leaves (a constant normal component or label) are shared by hash-consing: not the loop's
+    owner = {u.id: loop.index for loop in loops for u in loop.outputs if u.src}
     deps: dict[int, frozenset[int]] = {}
     empty: frozenset[int] = frozenset()
     for node in graph.nodes:

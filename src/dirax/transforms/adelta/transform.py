@@ -37,6 +37,7 @@ from dirax.transforms.adelta.raymarch import (
 )
 from dirax.transforms.adelta.rules import ADELTA_RULES, NOTHING_SAMPLED, AdeltaContext
 from dirax.transforms.raymarch import (
+    INVALID_RADIUS,
     LoopCut,
     continuous,
     cutting,
@@ -107,7 +108,7 @@ def adelta_transform(graph: Graph, options: AdeltaOptions = AdeltaOptions()) -> 
         grads.update(chosen_grads)
     else:
         chosen = b.const(float(axes[0]) if axes else 0.0)
-    grads = mask_invalid(b, new, loops, grads, len(graph.axes))
+    grads = mask_invalid(b, new, loops, grads, len(graph.axes), INVALID_RADIUS)
     out = summed_graph(graph, f"{graph.name}.adelta", b, grads, names, stencil_radius(graph))
     out.meta["dirac"] = tuple(dirac)
     if options.emit_axis_choice:  # a field output, not summed
