@@ -6,6 +6,7 @@ and equals the Gaussian answer for narrow kernels."""
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -68,3 +69,23 @@ def test_narrow_kernels_keep_the_gaussian_answer():
     for m in (0.5, 0.9):
         truth = gauss_expect(lambda u: np.clip(u, 0.0, 1.0) ** 50, m, 0.002)
         assert math.isclose(smoothed_mean(m, 0.002), truth, rel_tol=2e-3)
+
+
+@pytest.mark.parametrize(("hi", "power"), [(3.0, 50), (100.0, 80)])
+def test_high_powers_of_a_wide_range_stay_finite_in_float32(hi, power):
+    """hi^(2p) is past float32 (3^100) or even float64 (100^160): the Beta moments carry hi per
+    group of factors and are capped, and means are kept inside the node's range, so no NaN, no
+    OverflowError and no value outside [0, 1], on both backends. (Not accurate: past u = 1 the
+    power is heavy-tailed and the Gaussian clamp rule gives ~0 instead of ~1.)"""
+
+    @dx.program(params={"k": dx.param(0.05)})
+    def steep(x, y, p):
+        return dx.clamp(dx.clamp(x * p.k, 0.0, hi) ** power, 0.0, 1.0)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        smoothed = dx.smooth(steep)
+        for backend in ("numpy", "jax"):
+            image = np.asarray(smoothed.render(34, 2, backend=backend, dtype=np.float32))
+            assert np.isfinite(image).all() and image.min() >= 0.0 and image.max() <= 1.0
+            assert image[0, 0] < 1e-3  # dark at u = 0

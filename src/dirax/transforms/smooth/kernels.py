@@ -33,6 +33,7 @@ SMALL_H = 0.02  # below this fraction of the scale a box kernel takes its Taylor
 FRACT_T1, FRACT_T2 = 0.25, 0.5  # §2.4 fract truncation: full below T1, none above T2
 SQRT3 = math.sqrt(3.0)
 BETA_GROUP = 3  # factors of the Beta moments multiplied before one division
+MOMENT_CAP = 1e30  # second moments of the Beta power rule are capped here (float32 max ~3e38)
 
 
 @dataclass(frozen=True)
@@ -132,7 +133,9 @@ def box_power_by_antiderivative(ctx, x, h, p: float) -> Node:
 # E[Y^p] = Π_{k<p} (α + k) / (α + β + k). A Gaussian's tails outside the range dominate E[X^p]
 # for large p (Phong's (r·v)^50 of a clamped cosine averaged to ~1e27); the Beta stays within
 # [0, hi^p], keeps the mass a clamp piles up at the ends (small α, β), and tends to the
-# Gaussian for narrow kernels (large α, β). The products are of factors in (0, 1]: stable.
+# Gaussian for narrow kernels (large α, β). Each group of factors carries its hi^step, so the
+# running product E[X^k] <= hi^k overflows only where the moment itself does (hi > 1); the
+# moments are capped at MOMENT_CAP so that an overflow never becomes inf - inf = NaN.
 def b_power_on_range(ctx, x, v, p: int, hi: float) -> Moments:
     eps = 1e-6
     m = ctx.minimum(
@@ -142,20 +145,20 @@ def b_power_on_range(ctx, x, v, p: int, hi: float) -> Moments:
     vy = ctx.minimum(ctx.mul(v, ctx.const(1.0 / (hi * hi))), ctx.mul(ctx.const(0.999), spread))
     total = ctx.sub(ctx.div(spread, ctx.maximum(vy, ctx.const(TINY))), ctx.const(1.0))
     alpha = ctx.mul(m, total)
-    # E[Y^j] for j = p and 2p; the factors go three at a time (one division per group: the
-    # group products stay below float32's range, as α + β <= 1 / TINY)
+    # E[X^j] = hi^j E[Y^j] for j = p and 2p; the factors go three at a time (one division per
+    # group: the group products stay below float32's range, as α + β <= 1 / TINY)
     moments, running, k = {}, ctx.const(1.0), 0
     while k < 2 * p:
         step = min(BETA_GROUP, (p if k < p else 2 * p) - k)
-        num, den = ctx.const(1.0), ctx.const(1.0)
+        num, den = ctx.const(float(hi) ** step), ctx.const(1.0)
         for j in range(k, k + step):
             num = ctx.mul(num, ctx.add(alpha, ctx.const(j)))
             den = ctx.mul(den, ctx.add(total, ctx.const(j)))
         running = ctx.mul(running, ctx.div(num, den))
         k += step
         moments[k] = running
-    mean = ctx.mul(ctx.const(hi**p), moments[p])
-    second = ctx.mul(ctx.const(hi ** (2 * p)), moments[2 * p])
+    mean = ctx.minimum(moments[p], ctx.const(MOMENT_CAP**0.5))
+    second = ctx.minimum(moments[2 * p], ctx.const(MOMENT_CAP))
     return _second_to_var(ctx, mean, second)
 
 

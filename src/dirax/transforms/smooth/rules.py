@@ -154,7 +154,10 @@ def _pow(ctx, node, s, rho_mode):
 # max(A, B) for bivariate normal A, B (Clark 1961), θ = σ_{A-B}, α = (μ_A - μ_B) / θ:
 #   E[max] = μ_A Φ(α) + μ_B Φ(-α) + θ φ(α)
 #   E[max²] = (μ_A² + σ_A²) Φ(α) + (μ_B² + σ_B²) Φ(-α) + (μ_A + μ_B) θ φ(α)
-# min(A, B) = A + B - max(A, B), and min² + max² = A² + B²
+# min(A, B) = -max(-A, -B), i.e. α -> -α and the φ terms negated:
+#   E[min] = μ_A Φ(-α) + μ_B Φ(α) - θ φ(α)
+#   E[min²] = (μ_A² + σ_A²) Φ(-α) + (μ_B² + σ_B²) Φ(α) - (μ_A + μ_B) θ φ(α)
+# (not A + B - max(A, B): for a huge A that cancels to float32 noise, E[min(A, 1)] came out 0)
 def _clark(ctx, a: Stat, b: Stat, rho: Node, want_max: bool) -> Stat:
     d = _sum_stat(ctx, a, b, rho, -1.0)
     theta = ctx.sqrt(d.var)
@@ -162,14 +165,13 @@ def _clark(ctx, a: Stat, b: Stat, rho: Node, want_max: bool) -> Stat:
     pa = ctx.phi(alpha)
     pb = ctx.sub(ctx.const(1.0), pa)
     bump = ctx.mul(theta, ctx.pdf(alpha))
+    if not want_max:
+        pa, pb, bump = pb, pa, ctx.neg(bump)
     ea2, eb2 = ctx.add(ctx.sq(a.mean), a.var), ctx.add(ctx.sq(b.mean), b.var)
     mx = ctx.add(ctx.add(ctx.mul(a.mean, pa), ctx.mul(b.mean, pb)), bump)
     mx2 = ctx.add(
         ctx.add(ctx.mul(ea2, pa), ctx.mul(eb2, pb)), ctx.mul(ctx.add(a.mean, b.mean), bump)
     )
-    if not want_max:
-        mx = ctx.sub(ctx.add(a.mean, b.mean), mx)
-        mx2 = ctx.sub(ctx.add(ea2, eb2), mx2)
     return Stat(mx, ctx.nonneg(ctx.sub(mx2, ctx.sq(mx))))
 
 

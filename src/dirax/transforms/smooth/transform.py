@@ -24,6 +24,7 @@ that must not be smoothed). Nodes read only by such nodes get no statistics at a
 
 from __future__ import annotations
 
+import math
 import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -215,7 +216,9 @@ def smooth_transform(graph: Graph, options: SmoothOptions = SmoothOptions()) -> 
         else:
             rule = rules[node.id]
             srcs = [ctx.stats[s.id] for s in node.src]
-            stat = RULE_TABLES[rule.rule][node.op](ctx, node, srcs, rule.rho)
+            stat = _within_range(
+                ctx, node, RULE_TABLES[rule.rule][node.op](ctx, node, srcs, rule.rho)
+            )
         ctx.stats[node.id] = stat
     return verify(_output_graph(ctx, graph, options.with_variance))
 
@@ -250,6 +253,23 @@ def tunable_nodes(graph: Graph, fixed: Mapping[int, str], sigma=0.5) -> tuple[in
         and n.id not in fixed
         and random_axes[n.id]
     )
+
+
+# A value known to lie in [lo, hi] has its mean in [lo, hi] and its variance at most
+# ((hi - lo) / 2)^2. The rules of min, max and powers can leave those bounds in float32 where
+# a heavy-tailed operand (a high power) makes them cancel large terms: clamp them back. (Only
+# these ops, so that the smoothed graphs of other programs do not grow.)
+BOUNDED_OPS = frozenset({Op.MIN, Op.MAX, Op.POW})
+
+
+def _within_range(ctx: SmoothContext, node: Node, stat: Stat) -> Stat:
+    lo, hi = ctx.ranges.get(node.id, (-math.inf, math.inf))
+    known = math.isfinite(lo) and math.isfinite(hi) and hi - lo < 1e18
+    if node.op not in BOUNDED_OPS or stat.is_bool or stat.value is not None or not known:
+        return stat
+    mean = ctx.minimum(ctx.maximum(stat.mean, ctx.const(lo)), ctx.const(hi))
+    var = ctx.minimum(stat.var, ctx.const(((hi - lo) / 2.0) ** 2))
+    return Stat(mean, var, stat.is_bool, stat.value)
 
 
 # "exact": the value at the sample, variance 0. "linear": mean f(x), σ² = Σ_a (∂f/∂x_a)² σ_a²
