@@ -54,3 +54,46 @@ def test_bad_requests():
         )
     with pytest.raises(TuneError, match="program or a name"):
         tune_smoothing(42, budget=None)
+    with pytest.raises(TuneError, match="sigma must be a positive number"):
+        tune_smoothing(tiny, budget=None, sigma=0.0, timer=stub_timer, **OPTIONS)
+
+
+def test_bad_requests_leave_no_output_folder(tmp_path):
+    out = tmp_path / "tune"
+    for bad in ({"sigma": -1.0}, {"mc_samples": (3,)}):
+        with pytest.raises(TuneError):
+            tune_smoothing(tiny, budget=None, out=out, **{**OPTIONS, **bad})
+    assert not out.exists()
+
+
+def test_the_ground_truth_cache_knows_sigma_and_the_parameter_values(tmp_path):
+    from dirax.tune.evaluate import Evaluator
+    from dirax.tune.variants import Space
+
+    space = Space.of(tiny)
+    kw = dict(points=20, truth_samples=50, cache_dir=tmp_path, timer=stub_timer)
+    a = Evaluator(tiny, space, (24, 16), **kw)
+    b = Evaluator(tiny, space, (24, 16), sigma=1.5, **kw)
+    assert a._cache_key() != b._cache_key()
+    assert len(list(tmp_path.glob("truth_*.npy"))) == 2
+    assert not (a.truth == b.truth).all()  # a wider kernel: another ground truth
+
+
+def test_a_variant_that_draws_nan_fails_instead_of_scoring(monkeypatch):
+    import numpy as np
+
+    from dirax.tune import evaluate
+    from dirax.tune.variants import Space
+
+    space = Space.of(tiny)
+    ev = evaluate.Evaluator(tiny, space, (24, 16), points=20, truth_samples=50, timer=stub_timer)
+    real = ev._evaluator
+
+    def with_nan(fn):
+        run = real(fn)
+        return lambda points: np.where(np.arange(20)[:, None] == 3, np.nan, run(points))
+
+    monkeypatch.setattr(ev, "_evaluator", with_nan)
+    score = ev.score(space.uniform(Gene("gaussian")))
+    assert not score.ok and score.error == 1e4
+    assert score.failure.startswith("non-finite output at")

@@ -18,7 +18,9 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from dirax.errors import SmoothingError
 from dirax.program import Program
+from dirax.transforms.smooth.transform import check_sigma
 from dirax.tune import truth as T
 from dirax.tune.evaluate import MAX_NODES, Evaluator
 from dirax.tune.genetic import DORN_ONLY, GAConfig, Individual, Search, SearchResult
@@ -128,6 +130,10 @@ class TuneResult:
 
     def pick(self, max_time: float = 10.0) -> FrontMember:
         """The lowest-error front variant at most `max_time` x no-AA (else the fastest)."""
+        if not self.front:
+            raise TuneError(
+                "no variant succeeded, so there is nothing to pick; front.json lists why"
+            )
         fast = [m for m in self.front if m.time <= max_time]
         return min(fast, key=lambda m: m.error) if fast else self.front[0]
 
@@ -200,11 +206,11 @@ def tune_smoothing(
         raise TuneError(f"dorn_share must be in [0, 1), got {dorn_share!r}")
     from dirax.shaders import default_size
 
+    try:
+        check_sigma(sigma, len(prog.axes))
+    except SmoothingError as error:
+        raise TuneError(f"sigma: {error}") from None
     size = tuple(size or default_size(prog))
-    out = None if out is None else Path(out)
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-    cache = Path(cache_dir) if cache_dir is not None else (out / "cache" if out else None)
     started = time.monotonic()
     rules = DORN_ONLY if dorn_only else RULES
     space = Space.of(prog, rules)
@@ -217,6 +223,11 @@ def tune_smoothing(
         config = GAConfig(population, generations, seed, ours_budget, rules, mc_samples)
     except ValueError as error:
         raise TuneError(str(error)) from None
+    # only once everything is checked: bad input leaves no empty output folder behind
+    out = None if out is None else Path(out)
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+    cache = Path(cache_dir) if cache_dir is not None else (out / "cache" if out else None)
     evaluator = Evaluator(
         prog,
         space,

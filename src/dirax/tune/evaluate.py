@@ -19,6 +19,7 @@ slow step and grows with the graph), scores error 1e4 and time 1e6 (relative uni
 
 from __future__ import annotations
 
+import hashlib
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -99,7 +100,7 @@ class Evaluator:
         self._rho_table = None
         self.scores: dict[Variant, Score] = {}
         self.base_fn = self._compile(self.graph)
-        key = f"{space.fingerprint}_{self.size[0]}x{self.size[1]}_p{points}_s{truth_samples}"
+        key = f"{self._cache_key()}_p{points}_s{truth_samples}"
         path = None if cache_dir is None else cache_dir / f"truth_{key}_seed{seed}.npy"
         self.truth = T.cached(
             path,
@@ -115,6 +116,14 @@ class Evaluator:
         base = self._evaluator(self.base_fn)(self.points)
         self.reference_error = T.rms_error(base, self.truth)
         self.reference_seconds = self.timer(self._timed(self.base_fn), len(self.graph.nodes))
+
+    def _cache_key(self) -> str:
+        """What a cached ground truth depends on: the program's structure, the size, σ and the
+        parameter values (a changed default must not reuse an old truth)."""
+        values = repr(sorted((k, tuple(np.ravel(v).tolist())) for k, v in self.params.items()))
+        digest = hashlib.sha256(values.encode()).hexdigest()[:12]
+        w, h = self.size
+        return f"{self.space.fingerprint}_{w}x{h}_sigma{self.sigma:g}_params{digest}"
 
     # --- compiled functions -------------------------------------------------------------------
     def _compile(self, graph):
@@ -170,6 +179,9 @@ class Evaluator:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 values = self._evaluator(fn)(self.points)
+            bad = int(np.size(values) - np.count_nonzero(np.isfinite(values)))
+            if bad:  # a variant that draws NaN is broken, not "black" (rms_error reads NaN as 0)
+                return self._failed(f"non-finite output at {bad} of the error points", nodes)
             error = T.rms_error(values, self.truth)
             seconds = self.timer(self._timed(fn), nodes)
         except Exception as error:  # any failure of one variant must not end the search
@@ -267,7 +279,7 @@ class Evaluator:
     def truth_image(self, spp: int = T.IMAGE_SPP) -> np.ndarray:
         """The ground-truth W x H image: `spp` Gaussian-jittered samples per pixel (cached)."""
         w, h = self.size
-        key = f"{self.space.fingerprint}_{w}x{h}_spp{spp}"
+        key = f"{self._cache_key()}_spp{spp}"
         path = None if self.cache_dir is None else self.cache_dir / f"image_{key}.npy"
 
         def compute():
