@@ -63,7 +63,9 @@ def test_smooth_writes_every_report(tuned, capsys):
     times = [m["time"] for m in front["front"]]
     errors = [m["error"] for m in front["front"]]
     assert times == sorted(times) and errors == sorted(errors, reverse=True)  # a real front
-    assert front["search"]["evaluations"] >= 10 and front["dorn_search"]["evaluations"] >= 2
+    # the 8 all-same variants (none, dorn, gaussian x 3 rho, mc x 3 counts) always run; how many
+    # more fit in the 20 s budget depends on the machine's load
+    assert front["search"]["evaluations"] >= 8 and front["dorn_search"]["evaluations"] >= 2
     assert [s["n"] for s in front["supersampling"]] == [2, 4, 8, 16]
     assert all((out / m["file"]).is_file() for m in front["front"])
     assert "| Pareto frontier |" in (out / "rules.md").read_text()

@@ -10,7 +10,9 @@ W x H samples. That one compiled function serves both measurements:
   the row); the RMS of `truth.rms_error`. MC nodes draw with a fixed seed, so the error is a
   deterministic function of the variant.
 - time: evaluated over every pixel centre of a W x H image at one time, timed by
-  `timing.time_call` (compiled, warmed up, repeated until >= 0.2 s).
+  `timing.time_call` (compiled, warmed up, repeated until >= 0.2 s), and divided by the
+  unsmoothed program's time measured right after it (on shared cores the load changes over
+  a tuning run: a baseline timed once at the start made a near-plain variant 2.9x).
 
 A variant whose transform or evaluation fails, or whose smoothed graph exceeds `max_nodes`
 (the per-individual limit that stands in for the spec's 8-minute timeout: compiling is the
@@ -188,11 +190,15 @@ class Evaluator:
             return self._failed(f"{type(error).__name__}: {error}", 0)
         return Score(
             error / max(self.reference_error, 1e-12),
-            seconds / self.reference_seconds,
+            seconds / self._baseline_now(),
             error,
             seconds,
             nodes,
         )
+
+    def _baseline_now(self) -> float:
+        """The unsmoothed program's time per image, measured again now (paired timing)."""
+        return self.timer(self._timed(self.base_fn), len(self.graph.nodes))
 
     def _failed(self, why: str, nodes: int) -> Score:
         return Score(FAILED_ERROR, FAILED_TIME, FAILED_ERROR, FAILED_TIME, nodes, why)
@@ -226,12 +232,13 @@ class Evaluator:
                 return run(self.params_j, self.pixel_inputs, n, 12)
 
             seconds = self.timer(call, n * len(self.graph.nodes))
+            baseline = self._baseline_now()
             last = seconds
             out.append(
                 {
                     "n": int(n),
                     "error": error / max(self.reference_error, 1e-12),
-                    "time": seconds / self.reference_seconds,
+                    "time": seconds / baseline,
                     "error_abs": error,
                     "seconds": seconds,
                 }
