@@ -217,7 +217,11 @@ def cmd_render(args, out) -> int:
     if removed:
         program = program.without(removed)
     if args.scale is not None and args.smooth:
-        raise DiraxError("--smooth does not take --scale; give --size instead")
+        raise DiraxError(
+            "--smooth draws a variant over the layout it was tuned for, so it cannot be "
+            "rescaled (--scale); --size crops that layout. Tune at another size with "
+            "dirax smooth --size WxH to render smaller"
+        )
     if args.scale is not None:
         if args.size:
             raise DiraxError("give --size (pixels of the layout) or --scale, not both")

@@ -164,3 +164,13 @@ def test_render_smooth_rebuilds_the_scene_a_variant_names(tmp_path, capsys):
     assert png.is_file()
     wrong = _bad_render(None, path, tmp_path, capsys, "checkerboard")
     assert "tuned for the scene 'circles'" in wrong
+
+
+def test_render_smooth_refuses_a_rescale(tuned, tmp_path, capsys):
+    src, out = tuned
+    front = json.loads((out / "front.json").read_text())
+    variant = str(out / front["front"][0]["file"])
+    png = tmp_path / "aa.png"
+    code = main(["render", f"{src}:tiny", "--smooth", variant, "-o", str(png), "--scale", "0.5"])
+    assert code == 2 and not png.exists()
+    assert "cannot be rescaled (--scale); --size crops" in capsys.readouterr().err
