@@ -106,3 +106,16 @@ def test_stencil_gradient_counts_samples_beyond_the_border(rng):
                 grad_graph, (30, 19), {"p": np.array([0.3])}, {"cot:0": cot}, tile_samples=tile
             ).sums[0]
             assert float(got) == pytest.approx(want, rel=1e-3, abs=1e-2)
+
+
+def test_large_graphs_get_smaller_tiles():
+    from dirax.backends.jax_backend import (
+        DEFAULT_TILE_SAMPLES,
+        LARGE_GRAPH_TILE_SAMPLES,
+        auto_tile_samples,
+    )
+    from dirax.compile import compile_graph
+    from dirax.shaders import olympic_rings
+
+    assert auto_tile_samples(compile_graph(olympic_rings)) == DEFAULT_TILE_SAMPLES
+    assert auto_tile_samples(compile_graph(olympic_rings, "adelta")) == LARGE_GRAPH_TILE_SAMPLES

@@ -31,6 +31,21 @@ from dirax.ir.ops import LEAF, DType, Op
 from dirax.ir.semantics import hash_uniform, pointwise_table
 
 DEFAULT_TILE_SAMPLES = 2**20
+# Graphs of many nodes (gradient graphs) keep many per-sample values alive at once: tiles of
+# 2^15 samples keep them near the cache. Measured on olympic_rings at 960x640 (2-core CPU):
+# the Aδ vjp (4435 nodes) takes 156 ms at 2^15 against 193 ms in one tile, while the
+# forward (253 nodes) is fastest in one tile (2.1 ms; 4.6 ms at 2^15).
+LARGE_GRAPH_NODES = 1000
+LARGE_GRAPH_TILE_SAMPLES = 2**15
+
+
+def auto_tile_samples(graph: Graph) -> int:
+    """The tile size `lower` uses when none is given: smaller tiles for large graphs."""
+    if len(graph.nodes) >= LARGE_GRAPH_NODES:
+        return LARGE_GRAPH_TILE_SAMPLES
+    return DEFAULT_TILE_SAMPLES
+
+
 # A value read by several nodes is materialized once its unmaterialized cone holds this many
 # ops: below, recomputing it in registers beats a round trip through memory (measured on the
 # 10-ring program: 8-16 keeps the forward render at full speed and its Aδ graph fast).
@@ -151,7 +166,7 @@ def _pad_input(field, grid: Grid, before, after):
 
 
 @lru_cache(maxsize=64)
-def lower(graph: Graph, shape: tuple[int, ...], tile_samples: int = DEFAULT_TILE_SAMPLES):
+def lower(graph: Graph, shape: tuple[int, ...], tile_samples: int | None = None):
     """A jitted `fn(params, inputs, seed) -> (fields, sums)` for `graph` over `shape` samples.
 
     `params` maps each parameter name to an array of its components, `inputs` each INPUT name
@@ -160,6 +175,8 @@ def lower(graph: Graph, shape: tuple[int, ...], tile_samples: int = DEFAULT_TILE
     the grid padded by graph.meta["sum_pad"]); either is None when the graph has none.
     """
     check_supported(graph, SUPPORTED, "jax")
+    if tile_samples is None:
+        tile_samples = auto_tile_samples(graph)
     grid = Grid(tuple(shape))
     field_ids, sum_ids, pad = output_roles(graph)
     region = grid.extended(pad)
@@ -252,7 +269,7 @@ def evaluate(
     inputs: dict[str, np.ndarray] | None = None,
     seed: int = 0,
     check: bool = False,
-    tile_samples: int = DEFAULT_TILE_SAMPLES,
+    tile_samples: int | None = None,
 ) -> Evaluation:
     """Run the lowered function and return NumPy arrays (same contract as numpy_ref.evaluate)."""
     fn = lower(graph, tuple(shape), tile_samples)
