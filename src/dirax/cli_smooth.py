@@ -9,9 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from dirax.errors import DiraxError
-
-GEOMETRIES = ("plane", "sphere", "hyperboloid")  # the dirax.scenes contract
-PARALLAX = ("none", "bumps", "ripples")
+from dirax.scenes import GEOMETRIES, PARALLAX
 
 
 def _scenes():

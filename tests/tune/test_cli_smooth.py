@@ -23,6 +23,8 @@ def tuned(tmp_path_factory):
     src = folder / "progs.py"
     shutil.copy(PROGRAMS, src)
     out = folder / "out"
+    out.mkdir()
+    (out / "variant_99.json").write_text("{}")  # left by an earlier run with a longer front
     code = main(
         [
             "smooth",
@@ -68,6 +70,8 @@ def test_smooth_writes_every_report(tuned, capsys):
     assert front["search"]["evaluations"] >= 8 and front["dorn_search"]["evaluations"] >= 2
     assert [s["n"] for s in front["supersampling"]] == [2, 4, 8, 16]
     assert all((out / m["file"]).is_file() for m in front["front"])
+    on_disk = sorted(p.name for p in out.glob("variant_*.json"))
+    assert on_disk == sorted(m["file"] for m in front["front"])  # no stale variant files
     assert "| Pareto frontier |" in (out / "rules.md").read_text()
     assert Image.open(out / "pareto.png").size[0] > 300
 

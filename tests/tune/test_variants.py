@@ -105,6 +105,7 @@ def test_a_variant_for_another_program_is_refused(tmp_path, space):
         (lambda d: d["nodes"][0].update(rule="mc:3"), "MC sample counts"),
         (lambda d: d["nodes"][0].update(rule="dorn:4"), "only the 'mc' rule"),
         (lambda d: d["nodes"].pop(), "nodes, the program has"),
+        (lambda d: d["nodes"][0].update(rule="linear"), "a variant assigns one of"),
         (lambda d: d.pop("format"), "not a dirax variant file"),
     ],
 )

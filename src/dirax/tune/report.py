@@ -72,6 +72,10 @@ def write_reports(result, evaluator, out: Path, image_spp: int = T.IMAGE_SPP) ->
     files: dict[str, Path] = {}
     meta = {"scene": result.scene, "sigma": result.sigma, "size": list(result.size)}
     names = []
+    for old in out.glob("variant_*.json"):  # an earlier run's longer front must not linger
+        index = old.stem.removeprefix("variant_")
+        if index.isdigit() and int(index) >= len(result.front):
+            old.unlink()
     for k, m in enumerate(result.front):
         name = f"variant_{k:02d}.json"
         save_variant(out / name, result.space, m.variant, error=m.error, time=m.time, **meta)

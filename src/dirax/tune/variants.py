@@ -298,6 +298,11 @@ def variant_from_json(space: Space, data: dict, where: str = "variant") -> Varia
             rule = parse_rule(entry.get("rule"), NodeRule(rho=entry.get("rho", "zero")))
         except SmoothingError as error:
             raise TuneError(f"{where}: node {k} ({node.op.name.lower()}): {error}") from None
+        if rule.rule not in space.rules:  # e.g. a scene's fixed "linear" on a searched node
+            raise TuneError(
+                f"{where}: node {k} ({node.op.name.lower()}) has rule {rule.rule!r}; a variant "
+                f"assigns one of {', '.join(space.rules)}"
+            )
         genes.append(Gene(rule.rule, rule.samples if rule.rule == "mc" else 0, rule.rho))
     return repair(space, tuple(genes))
 
