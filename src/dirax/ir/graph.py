@@ -96,14 +96,24 @@ def copy_into(
     """
     new: dict[int, Node] = {}
     for node in graph.nodes:
-        replacement = leaf(node) if leaf is not None and not node.src else None
-        if replacement is not None:
-            new[node.id] = replacement
-        elif node.op is Op.CONST:
-            new[node.id] = builder.const(node.arg)
-        elif not node.src:
-            new[node.id] = builder.leaf(node.op, node.arg, node.loc)
-        else:
-            src = [new[s.id] for s in node.src]
-            new[node.id] = builder.node(node.op, *src, arg=node.arg, loc=node.loc)
+        new[node.id] = copy_node(builder, node, new, leaf)
     return new
+
+
+def copy_node(
+    builder: GraphBuilder,
+    node: Node,
+    new: dict[int, Node],
+    leaf: Callable[[Node], Node | None] | None = None,
+) -> Node:
+    """`node` rebuilt in `builder`, its sources read from `new` (old id -> new node, already
+    holding them); `leaf` as for `copy_into`."""
+    replacement = leaf(node) if leaf is not None and not node.src else None
+    if replacement is not None:
+        return replacement
+    if node.op is Op.CONST:
+        return builder.const(node.arg)
+    if not node.src:
+        return builder.leaf(node.op, node.arg, node.loc)
+    src = [new[s.id] for s in node.src]
+    return builder.node(node.op, *src, arg=node.arg, loc=node.loc)

@@ -33,7 +33,7 @@ the final position p = o + t d with t held fixed, i.e. with `t` as a constant):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 
 from dirax.ir.node import Node
 
@@ -58,20 +58,21 @@ class MarchLoop:
 
     def nodes(self) -> tuple[Node, ...]:
         """Every node the record names (a transform copies these along with the outputs)."""
-        return (
-            self.t,
-            self.hit,
-            *self.outputs,
-            self.f0,
-            self.f1,
-            self.cos,
-            self.gd0,
-            self.gd1,
-            *self.fx0,
-            *self.fx1,
-            *self.decisions,
-            self.invalid,
-        )
+        out: list[Node] = []
+        for f in fields(self)[1:]:  # every field but `index` is a node or a tuple of nodes
+            value = getattr(self, f.name)
+            out.extend(value if isinstance(value, tuple) else (value,))
+        return tuple(out)
+
+    def mapped(self, node_map) -> MarchLoop:
+        """The same record with every node replaced by `node_map(node)`."""
+        changes = {}
+        for f in fields(self)[1:]:
+            value = getattr(self, f.name)
+            changes[f.name] = (
+                tuple(map(node_map, value)) if isinstance(value, tuple) else node_map(value)
+            )
+        return replace(self, **changes)
 
 
 def records_belong_to(graph) -> bool:
@@ -99,46 +100,14 @@ def copy_loops(builder, graph, new: dict[int, Node], leaf=None) -> dict:
     with `copy_into(builder, graph, leaf)` into `new` (old node id -> new node; extended in
     place with the record's nodes that are not in the graph). A pass that copies a graph and
     keeps its meta must call this, or the records would name nodes of the old graph."""
-    from dirax.ir.graph import topo_order
-    from dirax.ir.ops import Op
+    from dirax.ir.graph import copy_node, topo_order
 
     loops = march_loops(graph.meta)
     if not loops:
         return dict(graph.meta)
     for node in topo_order([n for loop in loops for n in loop.nodes()]):
-        if node.id in new:
-            continue
-        replacement = leaf(node) if leaf is not None and not node.src else None
-        if replacement is not None:
-            new[node.id] = replacement
-        elif node.op is Op.CONST:
-            new[node.id] = builder.const(node.arg)
-        elif not node.src:
-            new[node.id] = builder.leaf(node.op, node.arg, node.loc)
-        else:
-            src = [new[s.id] for s in node.src]
-            new[node.id] = builder.node(node.op, *src, arg=node.arg, loc=node.loc)
-
-    def moved(loop: MarchLoop) -> MarchLoop:
-        def m(n):
-            return new[n.id]
-
-        return MarchLoop(
-            loop.index,
-            m(loop.t),
-            m(loop.hit),
-            tuple(map(m, loop.outputs)),
-            m(loop.f0),
-            m(loop.f1),
-            m(loop.cos),
-            m(loop.gd0),
-            m(loop.gd1),
-            tuple(map(m, loop.fx0)),
-            tuple(map(m, loop.fx1)),
-            tuple(map(m, loop.decisions)),
-            m(loop.invalid),
-        )
-
+        if node.id not in new:
+            new[node.id] = copy_node(builder, node, new, leaf)
     outputs = tuple(new[o.id] for o in graph.outputs)
-    records = tuple(moved(loop) for loop in loops)
+    records = tuple(loop.mapped(lambda n: new[n.id]) for loop in loops)
     return {**graph.meta, "raymarch": records, "raymarch_outputs": outputs}

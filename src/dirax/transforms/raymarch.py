@@ -95,10 +95,6 @@ def merge(into: dict, more: dict, b: GraphBuilder) -> dict:
     return into
 
 
-def _add_seed(seeds: dict[int, Node], key: int, value: Node, b: GraphBuilder) -> None:
-    seeds[key] = b.node(Op.ADD, seeds[key], value) if key in seeds else value
-
-
 def continuous(
     ctx: SweepContext,
     loops: tuple[MarchLoop, ...],
@@ -131,7 +127,7 @@ def continuous(
         ok = b.node(Op.GT, b.node(Op.ABS, gd0), b.const(TINY))
         safe = b.node(Op.SELECT, ok, gd0, b.const(1.0))
         seed = b.node(Op.SELECT, ok, b.node(Op.NEG, b.node(Op.DIV, total, safe)), zero)
-        _add_seed(seeds2, loop.f0.id, seed, b)
+        merge(seeds2, {loop.f0.id: seed}, b)
     if seeds2:
         phase2 = LoopCut(output_ids(loops))
         merge(found, sweep(plain, cutting(vjp_rules, phase2), seeds2), b)

@@ -52,12 +52,20 @@ TANGENT_COS = 0.1  # |<n, d>| at or below this: a tangent ray (§3.1.4.2)
 STEEP = 0.2  # an axis whose edge slope is below this share of all axes' slopes is not used
 
 
-def _coefficients(ctx: AdeltaContext, loop: MarchLoop, read) -> tuple[Node, Node, Node, Node]:
-    """(coefficient of df0/dtheta, of df1/dtheta, image-space slope, the tangent test) at
-    the site `read`."""
+def _crease_det(ctx: AdeltaContext, loop: MarchLoop, read, axis: int) -> Node:
+    """The determinant of Eq. 3.10's 2x2 system along `axis` at the site `read`:
+    df0/daxis df1/dt - df1/daxis df0/dt."""
+    return ctx.sub(
+        ctx.mul(read(loop.fx0[axis]), read(loop.gd1)),
+        ctx.mul(read(loop.fx1[axis]), read(loop.gd0)),
+    )
+
+
+def _coefficients(ctx: AdeltaContext, loop: MarchLoop, read) -> tuple[Node, Node, Node]:
+    """(coefficient of df0/dtheta, of df1/dtheta, image-space slope) at the site `read`."""
     b, axis = ctx.b, ctx.axis
     zero, one = ctx.const(0.0), ctx.const(1.0)
-    d0, d1 = read(loop.fx0[axis]), read(loop.fx1[axis])
+    d0 = read(loop.fx0[axis])
     g0, g1 = read(loop.gd0), read(loop.gd1)
     tangent = b.node(Op.LE, read(loop.cos), ctx.const(TANGENT_COS))
 
@@ -79,8 +87,8 @@ def _coefficients(ctx: AdeltaContext, loop: MarchLoop, read) -> tuple[Node, Node
     ok_t = b.node(Op.AND, big(d0), steep(d0, [read(loop.fx0[a]) for a in axes]))
     a0_tangent = ctx.where(ok_t, ctx.div(one, ctx.where(ok_t, d0, one)), zero)
     # Eq. 3.10: g1 / det and -g0 / det
-    det = ctx.sub(ctx.mul(d0, g1), ctx.mul(d1, g0))
-    dets = [ctx.sub(ctx.mul(read(loop.fx0[a]), g1), ctx.mul(read(loop.fx1[a]), g0)) for a in axes]
+    det = _crease_det(ctx, loop, read, axis)
+    dets = [_crease_det(ctx, loop, read, a) for a in axes]
     ok_c = b.node(Op.AND, b.node(Op.AND, big(det), big(g0)), steep(det, dets))
     safe_det = ctx.where(ok_c, det, one)
     a0_crease = ctx.where(ok_c, ctx.div(g1, safe_det), zero)
@@ -89,7 +97,7 @@ def _coefficients(ctx: AdeltaContext, loop: MarchLoop, read) -> tuple[Node, Node
     a0 = ctx.where(tangent, a0_tangent, a0_crease)
     a1 = ctx.where(tangent, zero, a1_crease)
     slope = ctx.where(tangent, b.node(Op.ABS, d0), slope_crease)
-    return a0, a1, slope, tangent
+    return a0, a1, slope
 
 
 def _near_crease(ctx: AdeltaContext, loop: MarchLoop, read) -> Node:
@@ -101,10 +109,7 @@ def _near_crease(ctx: AdeltaContext, loop: MarchLoop, read) -> Node:
         term = b.node(Op.ABS, read(fx))
         per_pixel = term if per_pixel is None else ctx.add(per_pixel, term)
     close = b.node(Op.LE, b.node(Op.ABS, read(loop.f1)), ctx.mul(ctx.const(2.0), per_pixel))
-    det = ctx.sub(
-        ctx.mul(read(loop.fx0[ctx.axis]), read(loop.gd1)),
-        ctx.mul(read(loop.fx1[ctx.axis]), read(loop.gd0)),
-    )
+    det = _crease_det(ctx, loop, read, ctx.axis)
     solvable = b.node(Op.GT, b.node(Op.ABS, det), ctx.const(TINY))
     crease = b.node(Op.GT, read(loop.cos), ctx.const(TANGENT_COS))
     return b.node(Op.AND, b.node(Op.AND, close, solvable), crease)
@@ -193,8 +198,8 @@ def loop_seeds(
         half = ctx.const(0.5)
         hit_c = b.node(Op.GT, ctx.of(loop.hit), half)
         silhouette = ctx.xor(hit_c, b.node(Op.GT, ctx.nb(loop.hit), half))
-        a0_c, a1_c, slope_c, _ = _coefficients(ctx, loop, ctx.of)
-        a0_n, a1_n, slope_n, _ = _coefficients(ctx, loop, ctx.nb)
+        a0_c, a1_c, slope_c = _coefficients(ctx, loop, ctx.of)
+        a0_n, a1_n, slope_n = _coefficients(ctx, loop, ctx.nb)
         # which site's SDF gives the edge (the neighbour's where `there`):
         # - a silhouette: the ray that hits if the other sub-surface f1 passes within about a
         #   pixel of its hit point (an outline of CSG geometry is a crease of a visible and a
