@@ -32,8 +32,9 @@ from dirax.transforms.smooth.transform import (
     RHO_MODES,
     RULES,
     NodeRule,
-    needed_nodes,
+    axis_dependence,
     parse_rule,
+    tunable_nodes,
 )
 
 FORMAT = "dirax-smooth-variant"
@@ -91,7 +92,7 @@ class Space:
 
     `fixed` maps node ids to the rules a program states for its own nodes ("linear" or
     "exact", a scene's `smooth_rules`): those nodes, and the nodes only they read, are not
-    searched (`needed_nodes` of the transform); the fixed rules travel with every variant."""
+    searched (`tunable_nodes` of the transform); the fixed rules travel with every variant."""
 
     def __init__(self, graph: Graph, rules: tuple[str, ...] = RULES, fixed=None):
         unknown = [r for r in rules if r not in RULES]
@@ -100,19 +101,11 @@ class Space:
         self.graph = graph
         self.rules = tuple(rules)
         self.fixed = {int(k): str(v) for k, v in (fixed or {}).items()}
-        fixed_rules = {k: parse_rule(v, NodeRule()) for k, v in self.fixed.items()}
-        every = {n.id: fixed_rules.get(n.id, NodeRule("none")) for n in graph.nodes if n.src}
-        needed = needed_nodes(graph, every)
-        depends = _depends_on_axes(graph)
-        self.nodes = tuple(
-            n
-            for n in graph.nodes
-            if n.src
-            and n.op is not Op.NEIGHBOR
-            and depends[n.id]
-            and n.id in needed
-            and n.id not in self.fixed
-        )
+        for rule in self.fixed.values():
+            parse_rule(rule, NodeRule())  # a bad fixed rule is a SmoothingError here
+        by_id = {n.id: n for n in graph.nodes}
+        self.nodes = tuple(by_id[i] for i in tunable_nodes(graph, self.fixed))
+        depends = axis_dependence(graph)
         if not self.nodes:
             raise TuneError(
                 f"program {graph.name!r} has no expression that depends on its axes "
@@ -167,13 +160,6 @@ class Space:
         }
         out.update({i: NodeRule(r) for i, r in self.fixed.items()})
         return out
-
-
-def _depends_on_axes(graph: Graph) -> dict[int, bool]:
-    out: dict[int, bool] = {}
-    for n in graph.nodes:
-        out[n.id] = n.op is Op.AXIS or any(out[s.id] for s in n.src)
-    return out
 
 
 def repair(space: Space, variant: Variant) -> Variant:

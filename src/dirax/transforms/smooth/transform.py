@@ -236,12 +236,16 @@ def needed_nodes(graph: Graph, rules: Mapping[int, NodeRule]) -> frozenset[int]:
     return frozenset(needed)
 
 
+def axis_dependence(graph: Graph, sigma=0.5) -> dict[int, frozenset]:
+    """node id -> the sampling axes with σ > 0 that the node depends on (empty: exact)."""
+    return _random_axes(graph, check_sigma(sigma, len(graph.axes)))
+
+
 def tunable_nodes(graph: Graph, fixed: Mapping[int, str], sigma=0.5) -> tuple[int, ...]:
     """Ids of the nodes whose rule changes the smoothed result: inner nodes that depend on an
     axis with σ > 0 and whose statistics the outputs read, other than the `fixed` ones (node
     id -> "linear" / "exact"). A rule search (spec §4) assigns rules to these only."""
-    sigmas = check_sigma(sigma, len(graph.axes))
-    random_axes = _random_axes(graph, sigmas)
+    random_axes = axis_dependence(graph, sigma)
     rules = {n.id: NodeRule(fixed.get(n.id, "gaussian")) for n in graph.nodes if n.src}
     needed = needed_nodes(graph, rules)
     return tuple(
