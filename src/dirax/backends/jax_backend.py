@@ -9,6 +9,10 @@ value that is shared and costly to recompute is materialized behind a fusion bar
 mapped with `lax.map`, so memory stays bounded; each tile carries a halo as wide as the
 graph's stencil radius, so neighbour reads stay exact. Parameters are ordinary inputs of the
 jitted function, so `jax.vmap` over a batch of parameter dicts works.
+
+An Aδ gradient graph that carries a flip-free record (`ir.flip_free`) is lowered sparsely
+instead (`backends.jax_sparse`): its cheap AD twin over the grid, the full graph only at the
+samples where a jump is sampled.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from dirax.backends.common import check_supported
 from dirax.backends.grid import Grid, plan_tile_shape
 from dirax.backends.numpy_ref import Evaluation, output_roles, warn_if_nonfinite
 from dirax.errors import check_seed
+from dirax.ir.flip_free import flip_free_of
 from dirax.ir.graph import Graph
 from dirax.ir.ops import LEAF, DType, Op
 from dirax.ir.semantics import hash_uniform, pointwise_table
@@ -37,12 +42,20 @@ DEFAULT_TILE_SAMPLES = 2**20
 # forward (253 nodes) is fastest in one tile (2.1 ms; 4.6 ms at 2^15).
 LARGE_GRAPH_NODES = 1000
 LARGE_GRAPH_TILE_SAMPLES = 2**15
+# Many summed outputs (a gradient's parameter components) are reduced side by side: one tile
+# of 2^20 samples runs them out of the cache. Measured on olympic_rings at 960x640: the AD vjp
+# (80 sums) takes 6.8 ms in tiles of 2^18 against 16.7 ms in one tile.
+MANY_SUMS = 16
+MANY_SUMS_TILE_SAMPLES = 2**18
 
 
 def auto_tile_samples(graph: Graph) -> int:
-    """The tile size `lower` uses when none is given: smaller tiles for large graphs."""
+    """The tile size `lower` uses when none is given: smaller tiles for large graphs and for
+    graphs with many summed outputs."""
     if len(graph.nodes) >= LARGE_GRAPH_NODES:
         return LARGE_GRAPH_TILE_SAMPLES
+    if len(graph.meta.get("sum_outputs", ())) >= MANY_SUMS:
+        return MANY_SUMS_TILE_SAMPLES
     return DEFAULT_TILE_SAMPLES
 
 
@@ -179,6 +192,11 @@ def lower(graph: Graph, shape: tuple[int, ...], tile_samples: int | None = None)
         tile_samples = auto_tile_samples(graph)
     grid = Grid(tuple(shape))
     field_ids, sum_ids, pad = output_roles(graph)
+    record = flip_free_of(graph)
+    if record is not None and not field_ids and not any(pad):
+        from dirax.backends.jax_sparse import lower_sparse  # it builds on this module
+
+        return lower_sparse(graph, tuple(shape), record, lower, tile_samples)
     region = grid.extended(pad)
     halo = stencil_radius(graph)
     tile = plan_tile_shape(region.shape, tile_samples)

@@ -153,5 +153,8 @@ def field_outputs(graph: Graph, indices: list[int] | None = None) -> Graph:
         graph.params,
         tuple(graph.output_names[i] for i in keep),
         inputs=graph.inputs,
-        meta={k: v for k, v in graph.meta.items() if k not in ("sum_outputs", "sum_pad")},
+        # the flip-free record (ir.flip_free) describes the sums, not the densities
+        meta={
+            k: v for k, v in graph.meta.items() if k not in ("sum_outputs", "sum_pad", "flip_free")
+        },
     )

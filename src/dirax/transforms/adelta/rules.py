@@ -48,6 +48,11 @@ class AdeltaContext(SweepContext):
     # condition id -> where a ray-marching loop's own rule counts this select's jump instead
     # (adelta.raymarch.select_gates)
     loop_gates: dict[int, Node] = field(default_factory=dict)
+    # where each routed condition flips across this half kernel: no jump exists elsewhere
+    condition_flips: list[Node] = field(default_factory=list)
+    # a rule other than the jump's (an averaged product, a secant) read a neighbour, so this
+    # half kernel differs from AD even where no condition flips
+    neighbour_rule_used: bool = False
     _nb: dict[int, Node] = field(default_factory=dict)
 
     def before(self, node: Node) -> None:
@@ -78,6 +83,7 @@ class AdeltaContext(SweepContext):
         current, other = self.of(node), self.nb(node)
         if other is current:
             return current
+        self.neighbour_rule_used = True
         return self.mul(self.const(0.5), self.add(current, other))
 
     def xor(self, p: Node, q: Node) -> Node:
@@ -160,6 +166,7 @@ def route_jump(ctx: AdeltaContext, cond: Node, jump: Node) -> None:
     """Send the summed jump of a condition to the first of its clauses that flipped."""
     c_now = ctx.of(cond)
     remaining = ctx.xor(c_now, ctx.nb(cond))  # only when the whole condition flips
+    ctx.condition_flips.append(remaining)
     # a flip counts (nullification, axis choice) only where the condition flips and the jump
     # reaches the output: edges hidden behind other objects have a zero jump
     visible = ctx.b.node(Op.AND, remaining, ctx.b.node(Op.NE, jump, ctx.const(0.0)))
@@ -202,9 +209,18 @@ def _mul(ctx: AdeltaContext, node: Node, adj: Node):
     g, h = node.src
     if not (ctx.disc(g) or ctx.disc(h)):
         return VJP_RULES[Op.MUL](ctx, node, adj)
+    # a factor that no parameter reaches needs no adjoint (nor its co-factor's neighbour)
+    need_g, need_h = ctx.dep.params[g.id], ctx.dep.params[h.id]
     if ctx.product_rule == "biased":
-        return (ctx.mul(adj, ctx.of(h)), ctx.mul(adj, ctx.nb(g)))
-    return (ctx.mul(adj, ctx.avg(h)), ctx.mul(adj, ctx.avg(g)))
+        ctx.neighbour_rule_used |= need_h and ctx.varies(g)
+        return (
+            ctx.mul(adj, ctx.of(h)) if need_g else None,
+            ctx.mul(adj, ctx.nb(g)) if need_h else None,
+        )
+    return (
+        ctx.mul(adj, ctx.avg(h)) if need_g else None,
+        ctx.mul(adj, ctx.avg(g)) if need_h else None,
+    )
 
 
 # Derivatives used when the secant is not needed or not defined (|Δg| <= 1e-4).
@@ -225,6 +241,7 @@ SELF_JUMPING = frozenset({Op.FLOOR, Op.SIGN, Op.FRACT, Op.MOD})
 
 def _secant_slope(ctx: AdeltaContext, g_now, g_nb, h_now, h_nb, fallback) -> Node:
     """(h_n - h_c) / (g_n - g_c), or `fallback` where |g_n - g_c| <= 1e-4."""
+    ctx.neighbour_rule_used = True
     dg = ctx.sub(g_nb, g_now)
     ok = ctx.b.node(Op.GT, ctx.b.node(Op.ABS, dg), ctx.const(SECANT_EPS))
     secant = ctx.div(ctx.sub(h_nb, h_now), ctx.where(ok, dg, ctx.const(1.0)))

@@ -13,6 +13,10 @@ forward values are shared, neighbours are NEIGHBOR reads of them). Per instantia
 
 Parameters that no discontinuity depends on (non-Dirac) get plain AD, in the same graph.
 
+Where no routed condition flips along any half kernel, the result is the plain AD density
+(when no other rule read a neighbour); the graph records that in `meta["flip_free"]`
+(`ir.flip_free`), so the JAX backend evaluates the full graph only at the samples near edges.
+
 Ray-marching loops (`MarchLoop` records, ir.regions) are not differentiated through their
 iterations: every sweep cuts at the loop outputs, AD runs at the last iterate, and the geometry
 discontinuities get the implicit-function-theorem rule of `adelta.raymarch` (Eqs. 3.6 / 3.10).
@@ -23,6 +27,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from dirax.analysis import analyze, dirac_params, stencil_radius
+from dirax.ir.flip_free import FlipFree
 from dirax.ir.graph import Graph, copy_into
 from dirax.ir.node import GraphBuilder, Node
 from dirax.ir.ops import Op
@@ -51,6 +56,7 @@ from dirax.transforms.raymarch import (
 from dirax.transforms.reverse import (
     SweepContext,
     cotangent_seeds,
+    param_components,
     summed_graph,
     sweep,
 )
@@ -92,6 +98,8 @@ def adelta_transform(graph: Graph, options: AdeltaOptions = AdeltaOptions()) -> 
     deps = loop_dependence(full, loops) if loops else {}
     cots = [(o, b.leaf(Op.INPUT, n)) for o, n in zip(graph.outputs, names, strict=True)]
     axes = options.axes if options.axes is not None else tuple(range(len(graph.axes)))
+    ad_grads = dict(grads)
+    contexts: list[AdeltaContext] = []
     if dirac and axes:
         per_axis = []
         for axis in axes:
@@ -100,6 +108,7 @@ def adelta_transform(graph: Graph, options: AdeltaOptions = AdeltaOptions()) -> 
                 ctx = AdeltaContext(
                     b, full, new, dep, axis=axis, offset=side, product_rule=options.product_rule
                 )
+                contexts.append(ctx)
                 found = _instantiate(ctx, loops, seeds, deps, cots)
                 count, smallest = ctx.summary()
                 halves.append(_Half(found, count, smallest))
@@ -111,6 +120,9 @@ def adelta_transform(graph: Graph, options: AdeltaOptions = AdeltaOptions()) -> 
     grads = mask_invalid(b, new, loops, grads, len(graph.axes), INVALID_RADIUS)
     out = summed_graph(graph, f"{graph.name}.adelta", b, grads, names, stencil_radius(graph))
     out.meta["dirac"] = tuple(dirac)
+    if contexts and not loops and not any(c.neighbour_rule_used for c in contexts):
+        flips = [f for c in contexts for f in c.condition_flips]
+        out.meta["flip_free"] = _flip_free(graph, b, ad_grads, names, out, flips)
     if options.emit_axis_choice:  # a field output, not summed
         out = Graph(
             out.name,
@@ -122,6 +134,30 @@ def adelta_transform(graph: Graph, options: AdeltaOptions = AdeltaOptions()) -> 
             meta=out.meta,
         )
     return verify(out)
+
+
+def _flip_free(graph: Graph, b: GraphBuilder, ad_grads, names, out: Graph, flips) -> FlipFree:
+    """The record of `ir.flip_free`: the AD densities where no half kernel sees a routed
+    condition flip (the only samples where the Aδ densities differ from them), 0 elsewhere,
+    and the flag field."""
+    seen = b.const(False)
+    for flip in flips:
+        seen = b.node(Op.OR, seen, flip)
+    zero = b.const(0.0)
+    outputs = [
+        b.node(Op.SELECT, seen, zero, ad_grads.get(c, zero)) for c in param_components(graph)
+    ]
+    flag = b.node(Op.SELECT, seen, b.const(1.0), zero)
+    masked = Graph(
+        f"{out.name}.flip_free",
+        (*outputs, flag),
+        graph.axes,
+        graph.params,
+        (*out.output_names, "flagged"),
+        inputs=names,
+        meta={"sum_outputs": tuple(range(len(outputs))), "sum_pad": out.meta["sum_pad"]},
+    )
+    return FlipFree(out.outputs, verify(masked))
 
 
 def _instantiate(ctx: AdeltaContext, loops, seeds, deps, cots) -> dict:

@@ -1,0 +1,128 @@
+"""The sparse JAX lowering of an Aδ gradient graph: the full graph only where a jump is sampled.
+
+A graph with a flip-free record (`ir.flip_free`) equals its cheap AD twin wherever no routed
+condition flips along a half kernel, and edges are sparse. So one call:
+
+1. evaluates the record's `masked` graph over the grid with the dense tiled lowering
+   (`jax_backend.lower`): the twin's densities summed where no flip is seen, and the flag
+   field saying where one is;
+2. lists the flagged samples (`jnp.nonzero`, at most the grid's size) and runs the full graph,
+   made pointwise (`backends.pointwise`), on them in chunks of CHUNK samples (a `while_loop`
+   with as many trips as the flags need, so the work follows the number of edge samples);
+3. returns the two sums added.
+
+The values are the full graph's, up to the order of float additions; the NumPy reference
+(the definition) evaluates the full graph everywhere. Under `jax.vmap` (batched restarts) the
+loop runs as many chunks as the member with the most flagged samples needs.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+
+from dirax.backends.jax_backend import LOWERING, _barrier, _never, barrier_nodes
+from dirax.backends.pointwise import leaf_shift, pointwise_graph
+from dirax.ir.graph import Graph
+from dirax.ir.ops import DType, Op
+from dirax.ir.semantics import hash_uniform
+
+# Flagged samples per chunk: large enough that XLA's per-op overhead (the fusion barriers are
+# conditionals) is amortised, small enough that a sparse edge set costs little more than itself.
+CHUNK = 2048
+
+
+def lower_sparse(graph: Graph, shape: tuple[int, ...], record, lower_dense, tile_samples):
+    """A jitted fn with `jax_backend.lower`'s contract (no field outputs: returns None, sums)."""
+    masked = lower_dense(record.masked, shape, tile_samples)
+    full = pointwise_graph(graph)
+    k = len(shape)
+    array_shape = tuple(reversed(shape))
+    halo = _input_halo(full, k)
+    n_samples = math.prod(shape)
+    n_out = len(graph.outputs)
+
+    def fn(params, inputs, seed):
+        params = {name: jnp.asarray(v, dtype=jnp.float32).reshape(-1) for name, v in params.items()}
+        seed = jnp.asarray(seed, dtype=jnp.uint32)
+        flags, sums = masked(params, inputs, seed)
+        flagged = flags[0].reshape(-1) > 0.0
+        count = jnp.sum(flagged, dtype=jnp.int32)
+        (order,) = jnp.nonzero(flagged, size=n_samples, fill_value=0)
+        order = jnp.concatenate([order.astype(jnp.int32), jnp.zeros(CHUNK, jnp.int32)])
+        widths = [(h, h) for h in reversed(halo)]
+        padded = {
+            name: jnp.pad(jnp.asarray(v, dtype=jnp.float32), widths) for name, v in inputs.items()
+        }
+
+        def chunk_sums(start):
+            flat = jax.lax.dynamic_slice(order, (start,), (CHUNK,))
+            valid = start + jnp.arange(CHUNK, dtype=jnp.int32) < count
+            index = jnp.unravel_index(flat, array_shape)  # array dims: the last axis first
+            per_axis = [index[k - 1 - a] for a in range(k)]
+            outs = _sample_values(full, per_axis, halo, params, padded, seed)
+            return jnp.stack([jnp.sum(jnp.where(valid, o, 0.0)) for o in outs])
+
+        def body(state):
+            start, total = state
+            return start + CHUNK, total + chunk_sums(start)
+
+        _, extra = jax.lax.while_loop(
+            lambda state: state[0] < count, body, (jnp.int32(0), jnp.zeros(n_out, jnp.float32))
+        )
+        return None, sums + extra
+
+    return jax.jit(fn)
+
+
+def _input_halo(graph: Graph, k: int) -> tuple[int, ...]:
+    """Per axis, the largest offset at which the pointwise graph reads an input."""
+    halo = [0] * k
+    for node in graph.nodes:
+        if node.op is Op.NEIGHBOR:
+            _, offsets = leaf_shift(node)
+            for axis, offset in offsets.items():
+                halo[axis] = max(halo[axis], abs(offset))
+    return tuple(halo)
+
+
+def _sample_values(graph: Graph, per_axis, halo, params, padded, seed):
+    """The outputs of a pointwise graph at the listed samples (1-D index arrays per axis)."""
+    k = len(per_axis)
+    values: dict[int, object] = {}
+
+    def leaf(node, offsets):
+        op = node.op
+        shifted = [per_axis[a] + offsets.get(a, 0) for a in range(k)]
+        if op is Op.CONST:
+            return jnp.asarray(node.arg, jnp.bool_ if node.dtype is DType.BOOL else jnp.float32)
+        if op is Op.AXIS:
+            return shifted[node.arg].astype(jnp.float32) + 0.5
+        if op is Op.PARAM:
+            name, i = node.arg
+            return params[name][i]
+        if op is Op.INPUT:  # zero outside the grid, as the dense lowering pads it
+            at = tuple(shifted[a] + halo[a] for a in reversed(range(k)))
+            return padded[node.arg][at]
+        if op is Op.RANDOM:
+            indices = [jax.lax.bitcast_convert_type(s, jnp.uint32) for s in shifted]
+            return hash_uniform(jnp, indices, node.arg, seed)
+        raise AssertionError(op)
+
+    barriers = barrier_nodes(graph)  # as the dense lowering: shared costly values stored once
+    never = _never() if barriers else None
+    for node in graph.nodes:
+        if node.op is Op.NEIGHBOR:
+            base, offsets = leaf_shift(node)
+            value = leaf(base, offsets)
+        elif not node.src:
+            value = leaf(node, {})
+        else:
+            value = LOWERING[node.op](*[values[s.id] for s in node.src])
+        if node.id in barriers and jnp.ndim(value) > 0:
+            value = _barrier(value, never)
+        values[node.id] = value
+    n = per_axis[0].shape[0]
+    return [jnp.broadcast_to(values[o.id], (n,)).astype(jnp.float32) for o in graph.outputs]

@@ -1,0 +1,48 @@
+"""A gradient graph's flip-free twin: a cheaper graph with the same values wherever no jump is
+sampled. A record in `graph.meta["flip_free"]`, written by the Aδ transform, read by the JAX
+backend (`backends.jax_sparse`).
+
+The Aδ graph (ch. 2) differs from plain AD only through its jump terms, and every jump term is
+gated by a select condition that flips between a sample and a neighbour of its kernels. When no
+other rule read a neighbour (no averaged product, no secant, no ray-marching loop), then at a
+sample where no routed condition flips along any half kernel:
+
+- every jump weight is an exact 0 and the flip count is 0, so no half kernel is nullified;
+- the two half kernels of each axis compute the same AD values, and their average ½(g + g) is
+  g exactly; the axis choice keeps axis 0, which holds the same g.
+
+So there the Aδ density *is* the AD density. Edges are sparse (about 2% of the pixels of the
+10-ring logo), so a backend may sum the AD densities (~20x fewer nodes) where no flip is seen
+and evaluate the full graph only at the flagged samples. The record's `masked` graph gives the
+first part and the flags: its outputs are, per summed output of the graph, the AD density
+where no flip is seen and 0 where one is (summed), then the flag field, 1.0 where one is. The
+NumPy reference never uses it (it is the definition): the record changes speed, and sums only
+by float rounding (the order of additions).
+
+A pass that copies a graph keeps its meta but makes new output nodes; `flip_free_of` refuses a
+record whose `owner` is not the graph's own outputs, so a stale record is never used.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from dirax.ir.node import Node
+
+
+@dataclass(frozen=True, eq=False)
+class FlipFree:
+    """See the module docstring; `masked` has the graph's parameters and inputs."""
+
+    owner: tuple[Node, ...]  # the outputs of the graph the record was made for
+    masked: object  # Graph: n summed AD densities (zero where flagged), then the flag field
+
+
+def flip_free_of(graph) -> FlipFree | None:
+    """The graph's flip-free record, if it was made for this graph."""
+    record = graph.meta.get("flip_free")
+    if record is None or len(record.owner) != len(graph.outputs):
+        return None
+    if not all(a is b for a, b in zip(record.owner, graph.outputs, strict=True)):
+        return None
+    return record

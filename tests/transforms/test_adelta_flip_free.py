@@ -1,0 +1,124 @@
+"""The Aδ transform's flip-free record (ir.flip_free): wherever no routed condition flips along
+a half kernel, the Aδ densities are the AD densities, so a backend may use the cheap ones."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import dirax as dx
+from dirax.backends import numpy_ref
+from dirax.compile import compile_graph
+from dirax.ir.flip_free import flip_free_of
+from dirax.transforms.adelta import AdeltaOptions, adelta_transform
+from dirax.transforms.reverse import field_outputs
+from tests.transforms.test_ad import PARAMS, SHAPE
+
+# steps that keep every rule but the jump's free of neighbour reads: selects, Boolean
+# conditions, sums of discontinuous values, products with a constant
+STEPS = ("select", "and", "or", "not", "add", "scale")
+recipes = st.lists(
+    st.tuples(st.sampled_from(STEPS), *(st.integers(0, 50) for _ in range(4))),
+    min_size=1,
+    max_size=8,
+)
+
+
+def make_program(recipe):
+    @dx.program(params={"a": dx.param(0.4), "b": dx.param((0.3, -0.7))})
+    def prog(x, y, p):
+        smooth = [
+            x * 0.3 - 1.2 + p.a,
+            y * 0.25 - p.b.x * 3.0,
+            dx.sin(x * 0.7 + p.b.y),
+            (x - 4.0) ** 2 + (y - 3.0) ** 2 - p.a * 10.0,
+        ]
+        conds = [smooth[0] > smooth[2], smooth[3] < 0.0]
+        values = [smooth[1], p.a, p.b.y]
+        for op, i, j, k, m in recipe:
+            pick = values[k % len(values)], values[m % len(values)]
+            if op == "select":
+                values.append(dx.select(conds[i % len(conds)], *pick))
+            elif op == "and":
+                conds.append(conds[i % len(conds)] & (smooth[j % 4] > smooth[k % 4]))
+            elif op == "or":
+                conds.append(conds[i % len(conds)] | (smooth[j % 4] < 0.5))
+            elif op == "not":
+                conds.append(~conds[i % len(conds)])
+            elif op == "add":
+                values.append(pick[0] + pick[1])
+            else:
+                values.append(pick[0] * 2.5)
+        return dx.vec2(values[-1], dx.select(conds[-1], values[-2], smooth[0]))
+
+    return prog
+
+
+def cotangent(seed):
+    cot = np.random.default_rng(seed).normal(size=(SHAPE[1], SHAPE[0], 2))
+    return {f"cot:{i}": cot[..., i] for i in range(2)}
+
+
+def fields(graph, inputs):
+    return numpy_ref.evaluate(field_outputs(graph), SHAPE, PARAMS, inputs, dtype=np.float64).fields
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(recipe=recipes, seed=st.integers(0, 2**16))
+def test_unflagged_samples_have_the_ad_densities(recipe, seed):
+    graph = compile_graph(make_program(recipe), "adelta")
+    record = flip_free_of(graph)
+    assert record is not None
+    inputs = cotangent(seed)
+    full = fields(graph, inputs)
+    *masked, flagged = fields(record.masked, inputs)
+    assert set(np.unique(flagged)) <= {0.0, 1.0}
+    free = flagged == 0.0
+    for got, want in zip(masked, full, strict=True):
+        np.testing.assert_allclose(got[free], want[free], rtol=1e-12, atol=1e-12)
+        assert np.all(got[~free] == 0.0)
+
+
+def test_a_program_with_edges_has_flagged_samples_and_the_sums_split():
+    graph = compile_graph(make_program([("select", 0, 0, 0, 1), ("select", 1, 0, 3, 2)]), "adelta")
+    record = flip_free_of(graph)
+    inputs = cotangent(3)
+    full = fields(graph, inputs)
+    *masked, flagged = fields(record.masked, inputs)
+    assert 0 < flagged.sum() < flagged.size
+    sums = numpy_ref.evaluate(graph, SHAPE, PARAMS, inputs, dtype=np.float64).sums
+    for total, f, m in zip(sums, full, masked, strict=True):
+        split = np.sum(m) + np.sum(f[flagged == 1.0])
+        assert np.isclose(float(total), split, rtol=1e-12, atol=1e-12)
+
+
+def _record(body):
+    @dx.program(params={"t": dx.param(0.3)}, axes=("x", "y"))
+    def prog(x, y, p):
+        return body(x, y, p.t)
+
+    return flip_free_of(compile_graph(prog, "adelta"))
+
+
+def test_rules_that_read_neighbours_elsewhere_give_no_record():
+    def step(x, t):
+        return dx.select(x - 4.0 + t > 0.0, 1.0, 0.0)
+
+    assert _record(lambda x, y, t: step(x, t) * 2.0) is not None  # constant factor
+    assert _record(lambda x, y, t: step(x, t) * (x * 0.1)) is None  # averaged product
+    assert _record(lambda x, y, t: dx.sin(step(x, t) + x * t)) is None  # secant
+    assert _record(lambda x, y, t: x * t) is None  # no Dirac parameter: no half kernels
+
+
+def test_a_copied_graph_does_not_use_the_record():
+    @dx.program(params={"t": dx.param(0.3)}, axes=("x", "y"))
+    def prog(x, y, p):
+        return dx.select(x - 4.0 + p.t > 0.0, 1.0, 0.0)
+
+    graph = prog.graph
+    plain = adelta_transform(graph)
+    assert flip_free_of(plain) is not None
+    assert flip_free_of(field_outputs(plain)) is None  # a gradient map: no summed outputs
+    with_choice = adelta_transform(graph, AdeltaOptions(emit_axis_choice=True))
+    assert "flip_free" in with_choice.meta and flip_free_of(with_choice) is None
