@@ -95,7 +95,7 @@ def test_many_chunks_give_the_same_sums(monkeypatch):
     params, inputs = CASES["overlapping"], cotangents(2)
     want = np.asarray(jax_backend.lower(dense(graph), SHAPE)(params, inputs, 0)[1])
     monkeypatch.setattr(jax_sparse, "CHUNK", 16)  # read when the function is traced
-    fn = jax_sparse.lower_sparse(graph, SHAPE, flip_free_of(graph), jax_backend.lower, None)
+    fn = jax_sparse.lower_sparse(graph, SHAPE, flip_free_of(graph))
     masked = jax_backend.lower(flip_free_of(graph).masked, SHAPE)
     flagged = int(np.sum(masked(params, inputs, 0)[0]))
     assert flagged > 4 * 16  # several trips of the loop

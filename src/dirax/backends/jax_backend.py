@@ -186,17 +186,28 @@ def lower(graph: Graph, shape: tuple[int, ...], tile_samples: int | None = None)
     to a field over the grid (array layout), `seed` is the RANDOM seed. `fields` is one array
     (field outputs, *grid array shape) and `sums` one vector (the summed outputs, added up over
     the grid padded by graph.meta["sum_pad"]); either is None when the graph has none.
+
+    A summed Aδ graph with a flip-free record gets the sparse lowering (`jax_sparse`); every
+    other graph, and the parts of the sparse one, the dense tiled lowering (`lower_dense`).
     """
+    check_supported(graph, SUPPORTED, "jax")
+    field_ids, _, pad = output_roles(graph)
+    record = flip_free_of(graph)
+    if record is not None and not field_ids and not any(pad):
+        from dirax.backends.jax_sparse import lower_sparse  # it builds on this module
+
+        return lower_sparse(graph, tuple(shape), record, tile_samples)
+    return lower_dense(graph, tuple(shape), tile_samples)
+
+
+@lru_cache(maxsize=64)
+def lower_dense(graph: Graph, shape: tuple[int, ...], tile_samples: int | None = None):
+    """`lower`'s contract, evaluating every output at every sample, tile by tile."""
     check_supported(graph, SUPPORTED, "jax")
     if tile_samples is None:
         tile_samples = auto_tile_samples(graph)
     grid = Grid(tuple(shape))
     field_ids, sum_ids, pad = output_roles(graph)
-    record = flip_free_of(graph)
-    if record is not None and not field_ids and not any(pad):
-        from dirax.backends.jax_sparse import lower_sparse  # it builds on this module
-
-        return lower_sparse(graph, tuple(shape), record, lower, tile_samples)
     region = grid.extended(pad)
     halo = stencil_radius(graph)
     tile = plan_tile_shape(region.shape, tile_samples)
