@@ -6,8 +6,7 @@ condition flips along a half kernel, and edges are sparse. So one call:
 1. evaluates the record's `masked` graph over the grid with the dense tiled lowering
    (`jax_backend.lower_dense`): the AD densities summed where no flip is seen, and the flag
    field saying where one is;
-2. if more than DENSE_ABOVE of the samples are flagged (dense noise from random variables
-   flags many), returns the dense lowering of the whole graph instead; otherwise it runs the full graph, made pointwise (`backends.pointwise`), on the flagged samples in
+2. runs the full graph, made pointwise (`backends.pointwise`), on the flagged samples in
    chunks of CHUNK (a `while_loop` with as many trips as the flags need, so the work follows
    the number of edge samples). A chunk finds its samples by rank with a two-level search:
    a binary search over the running count of flags per block of BLOCK samples, then a scan
@@ -17,13 +16,16 @@ condition flips along a half kernel, and edges are sparse. So one call:
 
 The values are the full graph's, up to the order of float additions; the NumPy reference
 (the definition) evaluates the full graph everywhere. Under `jax.vmap` (batched restarts) the
-choice of step 2 is made once for the batch (`batch_wide_cond`: dense if any member is
-crowded), and the loop runs as many chunks as the member with the most flagged samples needs.
+loop runs as many chunks as the member with the most flagged samples needs.
+
+Random variables (§3.3) jitter the geometry per sample, so early in a fit many samples are
+flagged, and each costs more than in the dense lowering (its random draws are recomputed at
+every neighbour). Falling back to the dense lowering above 25% flagged samples was tried: it
+made the demo fit's loop slower (21.2 s against 16.0 s without it, 4 restarts x 400 iterations
+at 240x160) and its compile 15 s longer, so every step takes this path.
 """
 
 from __future__ import annotations
-
-import math
 
 import jax
 import jax.numpy as jnp
@@ -38,28 +40,21 @@ from dirax.ir.semantics import hash_uniform
 # conditionals) is amortised, small enough that a sparse edge set costs little more than itself.
 CHUNK = 4096
 BLOCK = 64
-# Above this fraction of flagged samples the dense lowering of the whole graph is faster
-# (measured on olympic_rings with random variables at 240x160, whose per-sample noise flags
-# 10-35% of the samples: break-even near 35%; recomputing the random draws at each
-# neighbour makes a flagged sample cost ~2.5x a dense one).
-DENSE_ABOVE = 0.25
 
 
 def lower_sparse(graph: Graph, shape: tuple[int, ...], record, tile_samples=None):
     """A jitted fn with `jax_backend.lower`'s contract (no field outputs: returns None, sums)."""
     masked = lower_dense(record.masked, shape, tile_samples)
-    everywhere = lower_dense(graph, shape, tile_samples)
     full = pointwise_graph(graph)
     k = len(shape)
     array_shape = tuple(reversed(shape))
     halo = _input_halo(full, k)
     n_out = len(graph.outputs)
-    most = int(DENSE_ABOVE * math.prod(shape))
 
-    def dense(params, inputs, seed, flags, sums):
-        return everywhere(params, inputs, seed)[1]
-
-    def sparse(params, inputs, seed, flags, sums):
+    def fn(params, inputs, seed):
+        params = {name: jnp.asarray(v, dtype=jnp.float32).reshape(-1) for name, v in params.items()}
+        seed = jnp.asarray(seed, dtype=jnp.uint32)
+        flags, sums = masked(params, inputs, seed)
         blocks, counts, ends = _flag_blocks(flags[0].reshape(-1) > 0.0)
         count = ends[-1]
         widths = [(h, h) for h in reversed(halo)]
@@ -83,41 +78,9 @@ def lower_sparse(graph: Graph, shape: tuple[int, ...], record, tile_samples=None
         _, extra = jax.lax.while_loop(
             lambda state: state[0] < count, body, (jnp.int32(0), jnp.zeros(n_out, jnp.float32))
         )
-        return sums + extra
-
-    def fn(params, inputs, seed):
-        params = {name: jnp.asarray(v, dtype=jnp.float32).reshape(-1) for name, v in params.items()}
-        seed = jnp.asarray(seed, dtype=jnp.uint32)
-        flags, sums = masked(params, inputs, seed)
-        crowded = jnp.sum(flags > 0.0, dtype=jnp.int32) > most
-        return None, batch_wide_cond(crowded, dense, sparse, params, inputs, seed, flags, sums)
+        return None, sums + extra
 
     return jax.jit(fn)
-
-
-def batch_wide_cond(pred, true_fn, false_fn, *operands):
-    """`lax.cond(pred, true_fn, false_fn, *operands)`, except that under `jax.vmap` the branch
-    is chosen once for the whole batch (true_fn if any member's pred is true), so one branch
-    runs rather than both (a plain cond with a batched predicate becomes a select)."""
-
-    @jax.custom_batching.custom_vmap
-    def run(pred, *operands):
-        return jax.lax.cond(pred, true_fn, false_fn, *operands)
-
-    @run.def_vmap
-    def rule(axis_size, in_batched, pred, *operands):
-        pred_batched, *operands_batched = in_batched
-        if pred_batched:
-            pred = jnp.any(pred)
-        axes = [jax.tree.map(lambda b: 0 if b else None, b) for b in operands_batched]
-
-        def batched(fn):
-            return jax.vmap(fn, in_axes=tuple(axes), axis_size=axis_size)
-
-        out = jax.lax.cond(pred, batched(true_fn), batched(false_fn), *operands)
-        return out, jax.tree.map(lambda _: True, out)
-
-    return run(pred, *operands)
 
 
 def _flag_blocks(flagged):
