@@ -6,7 +6,11 @@ its compile) and then timed round-robin in the same run (`common.interleaved_tim
   forward          `jax_backend.lower(compile_graph(prog), grid)`: one render (3 fields)
   Aδ vjp           the lowered Aδ gradient graph (`compile_graph(prog, "adelta")`) with the
                    cotangent fields as inputs: forward and backward in one call (it recomputes
-                   the forward), returning the 80 summed gradient components
+                   the forward), returning the 80 summed gradient components; lowered
+                   sparsely (`backends.jax_sparse`: AD over the grid, the full graph only at
+                   the samples near an edge)
+  Aδ vjp, dense lowering   the same graph through `jax_backend.lower_dense` (every sample in
+                   full, as before the sparse lowering), for the speed-up in the same run
   AD vjp           the same for dirax's classic AD graph ("ad")
   jax.grad         JAX's own reverse mode of sum(cot * render) through the lowered forward
                    (jumps through jnp.where get no gradient: only the colours get one)
@@ -113,10 +117,11 @@ def variant(kind: str, prog, size):
     seed = np.uint32(0)
     if kind == "forward":
         return jax_backend.lower(compile_graph(prog), tuple(size)), (params, {}, seed)
-    if kind in ("adelta", "ad"):
-        graph = compile_graph(prog, kind)
+    if kind in ("adelta", "ad", "adelta-dense"):
+        graph = compile_graph(prog, kind.removesuffix("-dense"))
         inputs = {f"cot:{c}": cot[c] for c in range(cot.shape[0])}
-        return jax_backend.lower(graph, tuple(size)), (params, inputs, seed)
+        lowering = jax_backend.lower_dense if kind == "adelta-dense" else jax_backend.lower
+        return lowering(graph, tuple(size)), (params, inputs, seed)
     if kind == "jax.grad":
         fwd = jax_backend.lower(compile_graph(prog), tuple(size))
 
@@ -262,6 +267,7 @@ def measure(args, size, machine, scratch: Path, slow_repeats, fast_repeats) -> i
     nodes = {
         "forward": len(compile_graph(rings).nodes),
         "adelta": len(compile_graph(rings, "adelta").nodes),
+        "adelta-dense": len(compile_graph(rings, "adelta").nodes),
         "ad": len(compile_graph(rings, "ad").nodes),
     }
     plan = [
@@ -271,6 +277,7 @@ def measure(args, size, machine, scratch: Path, slow_repeats, fast_repeats) -> i
         ("jax.grad", rings, "jax.grad"),
         ("disk forward", disk, "forward"),
         ("disk Aδ vjp", disk, "adelta"),
+        ("Aδ vjp, dense lowering", rings, "adelta-dense"),
     ]
     compiled, compile_rows, outs = {}, {}, {}
     for label, prog, kind in plan:
@@ -333,6 +340,10 @@ def measure(args, size, machine, scratch: Path, slow_repeats, fast_repeats) -> i
         return lambda: numpy_ref.evaluate(graph, size, np_values, inputs, 0, np.float32)
 
     np_sums = np.asarray(numpy_call("adelta")().sums, np.float64)
+    dense_sums = np.asarray(outs["Aδ vjp, dense lowering"][1], np.float64)
+    check["dense vs sparse JAX Aδ, max relative difference"] = float(
+        np.abs(dense_sums - sums_adelta).max() / (np.abs(sums_adelta).max() or 1.0)
+    )
     check["NumPy Aδ vs JAX Aδ, max relative difference"] = float(
         np.abs(np_sums - sums_adelta).max() / (np.abs(sums_adelta).max() or 1.0)
     )
@@ -343,7 +354,7 @@ def measure(args, size, machine, scratch: Path, slow_repeats, fast_repeats) -> i
 
     cases = [
         ("forward", call("forward"), fast_repeats),
-        ("Aδ vjp", call("Aδ vjp"), slow_repeats),
+        ("Aδ vjp", call("Aδ vjp"), fast_repeats),
         ("AD vjp", call("AD vjp"), fast_repeats),
         ("jax.grad", call("jax.grad"), fast_repeats),
         (f"FD ({2 * n} forward renders)", fd_loop, slow_repeats),
@@ -351,6 +362,7 @@ def measure(args, size, machine, scratch: Path, slow_repeats, fast_repeats) -> i
         ("disk Aδ vjp", call("disk Aδ vjp"), fast_repeats),
         ("NumPy forward", numpy_call("forward"), slow_repeats),
         ("NumPy Aδ vjp", numpy_call("adelta"), slow_repeats),
+        ("Aδ vjp, dense lowering", call("Aδ vjp, dense lowering"), slow_repeats),
     ]
     print(f"timing ({slow_repeats} / {fast_repeats} repeats, round-robin) ...", flush=True)
     times = common.interleaved_times(cases, warmup=1)
@@ -403,6 +415,12 @@ def measure(args, size, machine, scratch: Path, slow_repeats, fast_repeats) -> i
             "",
         ],
         [f"FD ({2 * n} renders) / Aδ vjp", f"{med[fd_label] / med['Aδ vjp']:.2f}", "", ""],
+        [
+            "Aδ vjp, dense lowering / Aδ vjp (sparse)",
+            f"{med['Aδ vjp, dense lowering'] / med['Aδ vjp']:.1f}",
+            "(the same graph, every sample in full)",
+            "",
+        ],
         [
             "forward (rings) / disk forward",
             f"{med['forward'] / med['disk forward']:.1f}",
@@ -492,7 +510,7 @@ def measure(args, size, machine, scratch: Path, slow_repeats, fast_repeats) -> i
             [
                 f"`{command}` — olympic_rings ({n} parameter components) at {w}x{h}, "
                 f"CPU JAX, AOT-compiled, round-robin after 1 warm-up call; medians of "
-                f"{slow_repeats} (Aδ, FD) / {fast_repeats} (others) repeats.",
+                f"{slow_repeats} (dense Aδ, FD, NumPy) / {fast_repeats} (others) repeats.",
                 f"Machine: {machine}. Source: {source}.",
                 common.markdown_table(headers, rows),
                 common.markdown_table(ratio_headers, ratio_rows),

@@ -42,6 +42,11 @@ def cotangents(seed):
     return {f"cot:{i}": cot[i].astype(np.float32) for i in range(3)}
 
 
+def sparse(graph: Graph):
+    """The sparse lowering, which `jax_backend.lower` picks only for grids of 2^14 samples."""
+    return jax_sparse.lower_sparse(graph, SHAPE, flip_free_of(graph))
+
+
 def dense(graph: Graph) -> Graph:
     """The same graph without its flip-free record: the dense tiled lowering."""
     meta = {k: v for k, v in graph.meta.items() if k != "flip_free"}
@@ -67,7 +72,7 @@ def test_sparse_sums_match_dense_and_numpy(case):
     graph = compile_graph(discs, "adelta")
     assert flip_free_of(graph) is not None
     params, inputs = CASES[case], cotangents(0)
-    got = np.asarray(jax_backend.lower(graph, SHAPE)(params, inputs, np.uint32(0))[1])
+    got = np.asarray(sparse(graph)(params, inputs, np.uint32(0))[1])
     want_dense = np.asarray(jax_backend.lower(dense(graph), SHAPE)(params, inputs, 0)[1])
     want = np.array(numpy_ref.evaluate(graph, SHAPE, params, inputs, dtype=np.float64).sums)
     scale = np.max(np.abs(want)) + 1e-6
@@ -85,8 +90,9 @@ def test_lower_takes_the_sparse_path_for_a_recorded_graph(monkeypatch):
 
     monkeypatch.setattr(jax_sparse, "lower_sparse", spy)
     graph = compile_graph(discs, "adelta")
-    jax_backend.lower(graph, (41, 30))  # a shape no other test lowered (lower is cached)
-    jax_backend.lower(dense(graph), (41, 30))
+    jax_backend.lower(graph, (41, 30))  # too small: dense (shapes no other test lowers)
+    jax_backend.lower(graph, (160, 120))
+    jax_backend.lower(dense(graph), (160, 120))  # no record
     assert calls == [graph.name]
 
 
@@ -105,7 +111,7 @@ def test_many_chunks_give_the_same_sums(monkeypatch):
 
 def test_vmap_over_parameter_sets_matches_each_call():
     graph = compile_graph(discs, "adelta")
-    fn = jax_backend.lower(graph, SHAPE)
+    fn = sparse(graph)
     inputs = cotangents(3)
     sets = [CASES[c] for c in CASES]
     batch = {k: jnp.stack([s[k] for s in sets]) for k in PARAMS}
@@ -122,6 +128,6 @@ def test_random_variables_are_read_at_the_shifted_samples():
     assert any(n.op.name == "RANDOM" for n in graph.nodes)
     params = {k: np.asarray(v, np.float32).reshape(-1) for k, v in program.defaults.items()}
     inputs = cotangents(4)
-    got = np.asarray(jax_backend.lower(graph, SHAPE)(params, inputs, np.uint32(7))[1])
+    got = np.asarray(sparse(graph)(params, inputs, np.uint32(7))[1])
     want = np.array(numpy_ref.evaluate(graph, SHAPE, params, inputs, seed=7).sums)
     np.testing.assert_allclose(got, want, atol=2e-6 * np.max(np.abs(want)))

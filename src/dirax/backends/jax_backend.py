@@ -59,6 +59,11 @@ def auto_tile_samples(graph: Graph) -> int:
     return DEFAULT_TILE_SAMPLES
 
 
+# Below this many samples the sparse Aδ lowering loses to the dense one (its chunk of flagged
+# samples has a fixed cost): on olympic_rings the Aδ vjp at 120x80 takes 3.4 ms sparse against
+# 2.8 ms dense, at 240x160 about 3 ms against 9 ms.
+SPARSE_MIN_SAMPLES = 2**14
+
 # A value read by several nodes is materialized once its unmaterialized cone holds this many
 # ops: below, recomputing it in registers beats a round trip through memory (measured on the
 # 10-ring program: 8-16 keeps the forward render at full speed and its Aδ graph fast).
@@ -193,7 +198,8 @@ def lower(graph: Graph, shape: tuple[int, ...], tile_samples: int | None = None)
     check_supported(graph, SUPPORTED, "jax")
     field_ids, _, pad = output_roles(graph)
     record = flip_free_of(graph)
-    if record is not None and not field_ids and not any(pad):
+    large = math.prod(shape) >= SPARSE_MIN_SAMPLES
+    if record is not None and large and not field_ids and not any(pad):
         from dirax.backends.jax_sparse import lower_sparse  # it builds on this module
 
         return lower_sparse(graph, tuple(shape), record, tile_samples)
