@@ -10,7 +10,9 @@ from hypothesis import strategies as st
 import dirax as dx
 from dirax.backends import numpy_ref
 from dirax.compile import compile_graph
+from dirax.ir import Graph, GraphBuilder, Op, ParamSpec
 from dirax.ir.flip_free import flip_free_of
+from dirax.shaders import circle
 from dirax.transforms.adelta import AdeltaOptions, adelta_transform
 from dirax.transforms.reverse import field_outputs
 from tests.transforms.test_ad import PARAMS, SHAPE
@@ -122,3 +124,46 @@ def test_a_copied_graph_does_not_use_the_record():
     assert flip_free_of(field_outputs(plain)) is None  # a gradient map: no summed outputs
     with_choice = adelta_transform(graph, AdeltaOptions(emit_axis_choice=True))
     assert "flip_free" in with_choice.meta and flip_free_of(with_choice) is None
+
+
+def test_the_biased_product_rule_keeps_the_record_where_it_reads_no_neighbour():
+    # biased: d(g h) = h_c dg + g_n dh, so only a factor with parameters reads a neighbour
+    @dx.program(params={"t": dx.param(0.3)}, axes=("x", "y"))
+    def halved(x, y, p):
+        return dx.select(x - 4.0 + p.t > 0.0, 1.0, 0.0) * 0.5
+
+    @dx.program(params={"t": dx.param(0.3)}, axes=("x", "y"))
+    def ramped(x, y, p):
+        return dx.select(x - 4.0 + p.t > 0.0, 1.0, 0.0) * (x * 0.1 + p.t)
+
+    biased = AdeltaOptions(product_rule="biased")
+    assert flip_free_of(adelta_transform(halved.graph, biased)) is not None
+    assert flip_free_of(adelta_transform(ramped.graph, biased)) is None
+
+
+def test_a_program_that_reads_neighbours_itself_gets_no_record():
+    # out = [g > 0] read one sample over: the AD rule of NEIGHBOR moves adjoints between
+    # samples, so a jump weight could land where nothing is flagged
+    b = GraphBuilder()
+    g = b.node(
+        Op.SUB, b.node(Op.ADD, b.leaf(Op.AXIS, 0), b.leaf(Op.AXIS, 1)), b.leaf(Op.PARAM, ("p", 0))
+    )
+    shifted = b.node(Op.NEIGHBOR, g, arg=(1, -1))
+    out = b.node(Op.SELECT, b.node(Op.GT, shifted, b.const(0.0)), b.const(1.0), b.const(0.0))
+    spec = ParamSpec("p", 1, (10.3,), (0.0,), (20.0,))
+    graph = Graph("reads_neighbours", (out,), ("x", "y"), (spec,))
+    assert flip_free_of(adelta_transform(graph)) is None
+
+
+def test_a_disk_centred_on_a_sample_has_finite_gradients():
+    # the centre sample has distance 0, where d sqrt = inf: the zero jump weight that reaches
+    # it must stay 0 (it was NaN), so the reference and the sparse JAX lowering agree
+    params = {"cx": np.array([64.5]), "cy": np.array([64.5]), "r": np.array([30.0])}
+    params["color"] = np.array([1.0, 0.5, 0.25])
+    cot = np.ones((128, 128, 3))
+    want = circle.vjp(params, cot, method="adelta", backend="numpy", dtype="float64")
+    got = circle.vjp(params, cot, method="adelta", backend="jax")
+    for name in ("cx", "cy", "r"):
+        assert np.all(np.isfinite(want[name])), name
+        np.testing.assert_allclose(got[name], want[name], rtol=1e-4, atol=1e-3)
+    assert abs(float(want["cx"])) < 1e-6 and float(want["r"]) > 0.0

@@ -14,7 +14,8 @@ condition flips along a half kernel, and edges are sparse. So one call:
    the 9,778 flagged samples of olympic_rings at 960x640);
 3. returns the two sums added.
 
-The values are the full graph's, up to the order of float additions; the NumPy reference
+The values are the full graph's up to float rounding (the order of additions; and where the
+AD densities stand in for it, AD's formulas, ~1e-7 relative in float32); the NumPy reference
 (the definition) evaluates the full graph everywhere. Under `jax.vmap` (batched restarts) the
 loop runs as many chunks as the member with the most flagged samples needs.
 

@@ -11,13 +11,17 @@ sample where no routed condition flips along any half kernel:
 - the two half kernels of each axis compute the same AD values, and their average ½(g + g) is
   g exactly; the axis choice keeps axis 0, which holds the same g.
 
-So there the Aδ density *is* the AD density. Edges are sparse (about 2% of the pixels of the
-10-ring logo), so a backend may sum the AD densities (~20x fewer nodes) where no flip is seen
-and evaluate the full graph only at the flagged samples. The record's `masked` graph gives the
-first part and the flags: its outputs are, per summed output of the graph, the AD density
-where no flip is seen and 0 where one is (summed), then the flag field, 1.0 where one is. The
-NumPy reference never uses it (it is the definition): the record changes speed, and sums only
-by float rounding (the order of additions).
+So there the Aδ density is the AD density: the same math, though the two rule tables round
+differently (adj * (0.5 / out) against (adj * 0.5) / out), so in float32 they agree to about
+1e-7 relative. Edges are sparse (about 2% of the pixels of the 10-ring logo), so a backend may
+sum the AD densities (~20x fewer nodes) where no flip is seen and evaluate the full graph only
+at the flagged samples. The record's `masked` graph gives the first part and the flags: its
+outputs are, per summed output of the graph, the AD density where no flip is seen and 0 where
+one is (summed), then the flag field, 1.0 where one is. The NumPy reference never uses it (it
+is the definition): the record changes speed, and sums only by float rounding.
+
+A program that reads neighbours itself (NEIGHBOR in its own graph) gets no record: the AD rule
+of NEIGHBOR moves an adjoint to another sample, which need not be flagged.
 
 A pass that copies a graph keeps its meta but makes new output nodes; `flip_free_of` refuses a
 record whose `owner` is not the graph's own outputs, so a stale record is never used.

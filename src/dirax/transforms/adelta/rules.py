@@ -212,7 +212,7 @@ def _mul(ctx: AdeltaContext, node: Node, adj: Node):
     # a factor that no parameter reaches needs no adjoint (nor its co-factor's neighbour)
     need_g, need_h = ctx.dep.params[g.id], ctx.dep.params[h.id]
     if ctx.product_rule == "biased":
-        ctx.neighbour_rule_used |= need_h and ctx.varies(g)
+        ctx.neighbour_rule_used |= bool(need_h) and ctx.varies(g)
         return (
             ctx.mul(adj, ctx.of(h)) if need_g else None,
             ctx.mul(adj, ctx.nb(g)) if need_h else None,
@@ -261,9 +261,17 @@ def _composition(ctx: AdeltaContext, node: Node, adj: Node):
     g = node.src[0]
     derivative = DERIVATIVE[node.op](ctx, ctx.of(g), ctx.of(node))
     if not _needs_secant(ctx, node.op, g):
-        return (ctx.mul(adj, derivative),)
+        return (_times(ctx, adj, derivative),)
     slope = _secant_slope(ctx, ctx.of(g), ctx.nb(g), ctx.of(node), ctx.nb(node), derivative)
-    return (ctx.mul(adj, slope),)
+    return (_times(ctx, adj, slope),)
+
+
+def _times(ctx: AdeltaContext, adj: Node, factor: Node) -> Node:
+    """adj * factor, and exactly 0 where adj is 0. Away from its edge a jump weight is an exact
+    0 that still reaches the condition's cone; 0 * an infinite derivative (sqrt at 0, a
+    distance at a disk's centre) must stay 0 there, as in AD, which never reaches that cone."""
+    zero = ctx.const(0.0)
+    return ctx.where(ctx.b.node(Op.EQ, adj, zero), zero, ctx.mul(adj, factor))
 
 
 def _partials(ctx: AdeltaContext, op: Op, a: Node, b: Node, out: Node) -> tuple[Node, Node]:
@@ -293,7 +301,7 @@ def _binary(ctx: AdeltaContext, node: Node, adj: Node):
     da, db = _partials(ctx, op, a_now, b_now, out)
     secant_a, secant_b = _needs_secant(ctx, op, a), _needs_secant(ctx, op, b)
     if not (secant_a or secant_b):
-        return (ctx.mul(adj, da), ctx.mul(adj, db))
+        return (_times(ctx, adj, da), _times(ctx, adj, db))
     a_nb, b_nb = ctx.nb(a), ctx.nb(b)
     mixed = ctx.b.node(op, a_nb, b_now)  # f(a_n, b_c)
     slope_a = _secant_slope(ctx, a_now, a_nb, out, mixed, da) if secant_a else da
@@ -302,7 +310,7 @@ def _binary(ctx: AdeltaContext, node: Node, adj: Node):
         slope_b = _secant_slope(ctx, b_now, b_nb, mixed, ctx.nb(node), db_at_a_nb)
     else:
         slope_b = db
-    return (ctx.mul(adj, slope_a), ctx.mul(adj, slope_b))
+    return (_times(ctx, adj, slope_a), _times(ctx, adj, slope_b))
 
 
 ADELTA_RULES = {

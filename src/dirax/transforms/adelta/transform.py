@@ -120,7 +120,15 @@ def adelta_transform(graph: Graph, options: AdeltaOptions = AdeltaOptions()) -> 
     grads = mask_invalid(b, new, loops, grads, len(graph.axes), INVALID_RADIUS)
     out = summed_graph(graph, f"{graph.name}.adelta", b, grads, names, stencil_radius(graph))
     out.meta["dirac"] = tuple(dirac)
-    if contexts and not loops and not any(c.neighbour_rule_used for c in contexts):
+    # a program that reads neighbours itself moves adjoints between samples (the NEIGHBOR
+    # rule), so a jump weight could land on an unflagged sample: no record for it
+    own_stencil = any(stencil_radius(graph))
+    if (
+        contexts
+        and not loops
+        and not own_stencil
+        and not any(c.neighbour_rule_used for c in contexts)
+    ):
         flips = [f for c in contexts for f in c.condition_flips]
         out.meta["flip_free"] = _flip_free(graph, b, ad_grads, names, out, flips)
     if options.emit_axis_choice:  # a field output, not summed
