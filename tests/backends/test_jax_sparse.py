@@ -131,3 +131,31 @@ def test_random_variables_are_read_at_the_shifted_samples():
     got = np.asarray(sparse(graph)(params, inputs, np.uint32(7))[1])
     want = np.array(numpy_ref.evaluate(graph, SHAPE, params, inputs, seed=7).sums)
     np.testing.assert_allclose(got, want, atol=2e-6 * np.max(np.abs(want)))
+
+
+def test_jax_function_on_a_large_grid_takes_the_sparse_path_under_grad_and_vmap(monkeypatch):
+    # 176x112 = 19,712 samples: `lower` picks the sparse lowering for the Aδ backward pass
+    size = (176, 112)
+    calls = []
+    real = jax_sparse.lower_sparse
+    monkeypatch.setattr(jax_sparse, "lower_sparse", lambda *a: calls.append(a[1]) or real(*a))
+    f = dx.jax_function(discs, *size, method="adelta")
+    rng = np.random.default_rng(5)
+    target = jnp.asarray(rng.uniform(0, 1, (size[1], size[0], 3)), jnp.float32)
+
+    def loss(p):
+        return jnp.sum((f(p) - target) ** 2)
+
+    base = {k: jnp.asarray(v) for k, v in PARAMS.items()}
+    got = jax.grad(loss)(base)
+    assert calls == [size]
+    cot = 2 * (np.asarray(f(base)) - np.asarray(target))
+    want = discs.vjp(PARAMS, cot, method="adelta", backend="numpy", dtype="float64")
+    for name in ("c0", "r0", "c1", "r1"):
+        np.testing.assert_allclose(
+            np.asarray(got[name]).reshape(-1), want[name].reshape(-1), rtol=1e-3, atol=1e-2
+        )
+    moved = {**base, "r1": base["r1"] + 1.5}
+    batch = jax.tree.map(lambda a, b: jnp.stack([a, b]), base, moved)
+    batched = jax.vmap(jax.grad(loss))(batch)
+    np.testing.assert_allclose(np.asarray(batched["r0"][0]), np.asarray(got["r0"]), rtol=1e-5)
