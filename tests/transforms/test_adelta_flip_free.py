@@ -167,3 +167,38 @@ def test_a_disk_centred_on_a_sample_has_finite_gradients():
         assert np.all(np.isfinite(want[name])), name
         np.testing.assert_allclose(got[name], want[name], rtol=1e-4, atol=1e-3)
     assert abs(float(want["cx"])) < 1e-6 and float(want["r"]) > 0.0
+
+
+def test_the_flags_are_where_some_condition_differs_from_a_neighbour():
+    # 30 diagonal stripes: more conditions than one float code packs (CODE_BITS = 24), so the
+    # flags of the last six come from a second code
+    thresholds = [1.3 + 0.7 * i for i in range(30)]
+
+    @dx.program(params={"t": dx.param(0.3)}, axes=("x", "y"))
+    def stripes(x, y, p):
+        total = 0.0
+        for i, c in enumerate(thresholds):
+            total = total + dx.select(x + 0.37 * y + p.t * 0.1 > c, 1.0 + i, 0.0)
+        return total
+
+    masked = flip_free_of(compile_graph(stripes, "adelta")).masked
+    flags_only = Graph(
+        "flags", masked.outputs[-1:], masked.axes, masked.params, ("flagged",), masked.inputs
+    )
+    w, h = 24, 16
+    (flagged,) = numpy_ref.evaluate(
+        flags_only, (w, h), {"t": np.array([0.3])}, {"cot:0": np.ones((h, w))}
+    ).fields
+    y, x = np.mgrid[0:h, 0:w] + 0.5
+    conds = np.stack([x + 0.37 * y + 0.03 > c for c in thresholds])  # (30, H, W)
+    padded = np.pad(conds, ((0, 0), (1, 1), (1, 1)), mode="edge")  # NEIGHBOR clamps at the edge
+
+    def differs(first, last):
+        out = np.zeros((h, w), bool)
+        for dy, dx_ in ((0, -1), (0, 1), (-1, 0), (1, 0)):
+            shifted = padded[first:last, 1 + dy : 1 + dy + h, 1 + dx_ : 1 + dx_ + w]
+            out |= np.any(shifted != conds[first:last], axis=0)
+        return out
+
+    assert (differs(24, 30) & ~differs(0, 24)).any()  # samples only the second code flags
+    np.testing.assert_array_equal(flagged == 1.0, differs(0, 30))

@@ -17,7 +17,9 @@ differently (adj * (0.5 / out) against (adj * 0.5) / out), so in float32 they ag
 sum the AD densities (~20x fewer nodes) where no flip is seen and evaluate the full graph only
 at the flagged samples. The record's `masked` graph gives the first part and the flags: its
 outputs are, per summed output of the graph, the AD density where no flip is seen and 0 where
-one is (summed), then the flag field, 1.0 where one is. The NumPy reference never uses it (it
+one is (summed), then the flag field, 1.0 where one is. The flags compare the routed
+conditions packed as bits of float codes, one neighbour read per code and half kernel
+(`adelta.transform._flagged`). The NumPy reference never uses it (it
 is the definition): the record changes speed, and sums only by float rounding.
 
 A program that reads neighbours itself (NEIGHBOR in its own graph) gets no record: the AD rule

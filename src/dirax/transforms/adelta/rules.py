@@ -48,8 +48,9 @@ class AdeltaContext(SweepContext):
     # condition id -> where a ray-marching loop's own rule counts this select's jump instead
     # (adelta.raymarch.select_gates)
     loop_gates: dict[int, Node] = field(default_factory=dict)
-    # where each routed condition flips across this half kernel: no jump exists elsewhere
-    condition_flips: list[Node] = field(default_factory=list)
+    # the conditions whose jumps this half kernel routes: no jump exists where none of them
+    # differs between a sample and its neighbour
+    routed_conditions: list[Node] = field(default_factory=list)
     # a rule other than the jump's (an averaged product, a secant) read a neighbour, so this
     # half kernel differs from AD even where no condition flips
     neighbour_rule_used: bool = False
@@ -166,7 +167,7 @@ def route_jump(ctx: AdeltaContext, cond: Node, jump: Node) -> None:
     """Send the summed jump of a condition to the first of its clauses that flipped."""
     c_now = ctx.of(cond)
     remaining = ctx.xor(c_now, ctx.nb(cond))  # only when the whole condition flips
-    ctx.condition_flips.append(remaining)
+    ctx.routed_conditions.append(c_now)
     # a flip counts (nullification, axis choice) only where the condition flips and the jump
     # reaches the output: edges hidden behind other objects have a zero jump
     visible = ctx.b.node(Op.AND, remaining, ctx.b.node(Op.NE, jump, ctx.const(0.0)))

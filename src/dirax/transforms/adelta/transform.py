@@ -129,8 +129,7 @@ def adelta_transform(graph: Graph, options: AdeltaOptions = AdeltaOptions()) -> 
         and not own_stencil
         and not any(c.neighbour_rule_used for c in contexts)
     ):
-        flips = [f for c in contexts for f in c.condition_flips]
-        out.meta["flip_free"] = _flip_free(graph, b, ad_grads, names, out, flips)
+        out.meta["flip_free"] = _flip_free(graph, b, ad_grads, names, out, contexts)
     if options.emit_axis_choice:  # a field output, not summed
         out = Graph(
             out.name,
@@ -144,13 +143,11 @@ def adelta_transform(graph: Graph, options: AdeltaOptions = AdeltaOptions()) -> 
     return verify(out)
 
 
-def _flip_free(graph: Graph, b: GraphBuilder, ad_grads, names, out: Graph, flips) -> FlipFree:
+def _flip_free(graph: Graph, b: GraphBuilder, ad_grads, names, out: Graph, contexts) -> FlipFree:
     """The record of `ir.flip_free`: the AD densities where no half kernel sees a routed
     condition flip (the only samples where the Aδ densities differ from them), 0 elsewhere,
     and the flag field."""
-    seen = b.const(False)
-    for flip in flips:
-        seen = b.node(Op.OR, seen, flip)
+    seen = _flagged(b, contexts)
     zero = b.const(0.0)
     outputs = [
         b.node(Op.SELECT, seen, zero, ad_grads.get(c, zero)) for c in param_components(graph)
@@ -166,6 +163,35 @@ def _flip_free(graph: Graph, b: GraphBuilder, ad_grads, names, out: Graph, flips
         meta={"sum_outputs": tuple(range(len(outputs))), "sum_pad": out.meta["sum_pad"]},
     )
     return FlipFree(out.outputs, verify(masked))
+
+
+# Conditions packed per float code: sums of distinct powers of two below 2^24 are exact in
+# float32, so two codes are equal iff every packed condition is.
+CODE_BITS = 24
+
+
+def _flagged(b: GraphBuilder, contexts) -> Node:
+    """True where some routed condition differs between a sample and the neighbour of a half
+    kernel that routes conditions.
+
+    code = sum_i [c_i] 2^i, and c_i(x) != c_i(x + o) for some i  <=>  code(x) != code(x + o).
+    Each half kernel then reads one neighbour per 24 conditions instead of one per condition
+    (on the 10-ring program: 4 shifted fields instead of 40, each of which XLA recomputed).
+    A condition routed by only some half kernels is compared along all of them: that flags a
+    superset, which is safe (the full graph is exact everywhere).
+    """
+    conditions = list({c.id: c for ctx in contexts for c in ctx.routed_conditions}.values())
+    offsets = dict.fromkeys((ctx.axis, ctx.offset) for ctx in contexts if ctx.routed_conditions)
+    zero = b.const(0.0)
+    seen = b.const(False)
+    for start in range(0, len(conditions), CODE_BITS):
+        code = zero
+        for bit, cond in enumerate(conditions[start : start + CODE_BITS]):
+            code = b.node(Op.ADD, code, b.node(Op.SELECT, cond, b.const(2.0**bit), zero))
+        for axis, offset in offsets:
+            shifted = b.node(Op.NEIGHBOR, code, arg=(axis, offset))
+            seen = b.node(Op.OR, seen, b.node(Op.NE, code, shifted))
+    return seen
 
 
 def _instantiate(ctx: AdeltaContext, loops, seeds, deps, cots) -> dict:
