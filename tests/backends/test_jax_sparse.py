@@ -159,3 +159,24 @@ def test_jax_function_on_a_large_grid_takes_the_sparse_path_under_grad_and_vmap(
     batch = jax.tree.map(lambda a, b: jnp.stack([a, b]), base, moved)
     batched = jax.vmap(jax.grad(loss))(batch)
     np.testing.assert_allclose(np.asarray(batched["r0"][0]), np.asarray(got["r0"]), rtol=1e-5)
+
+
+@pytest.mark.parametrize(
+    "length, where",
+    [
+        (100, []),  # nothing flagged
+        (100, list(range(100))),  # everything, with a partial last word
+        (96, [0, 31, 32, 63, 95]),  # word boundaries
+        (1000, "random"),
+    ],
+)
+def test_ranked_finds_the_flagged_samples_in_index_order(length, where):
+    if where == "random":
+        where = sorted(np.random.default_rng(5).choice(length, 137, replace=False))
+    flagged = np.zeros(length, bool)
+    flagged[where] = True
+    words, counts, ends = jax_sparse._flag_words(jnp.asarray(flagged))
+    assert int(ends[-1]) == len(where)
+    ranks = jnp.arange(max(len(where), 1), dtype=jnp.int32)
+    got = np.asarray(jax.jit(jax_sparse._ranked)(words, counts, ends, ranks))
+    np.testing.assert_array_equal(got[: len(where)], np.nonzero(flagged)[0])

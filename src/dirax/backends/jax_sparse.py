@@ -9,9 +9,10 @@ condition flips along a half kernel, and edges are sparse. So one call:
 2. runs the full graph, made pointwise (`backends.pointwise`), on the flagged samples in
    chunks of CHUNK (a `while_loop` with as many trips as the flags need, so the work follows
    the number of edge samples). A chunk finds its samples by rank with a two-level search:
-   a binary search over the running count of flags per block of BLOCK samples, then a scan
-   inside the block (3x cheaper than `jnp.nonzero` over the grid: 1.5 ms against 4.4 ms for
-   the 9,778 flagged samples of olympic_rings at 960x640);
+   the flags are packed as bits of 32-bit words, a binary search over the running count of
+   set bits per word finds the word, and five popcount halvings find the bit (for the 9,778
+   flagged samples of olympic_rings at 960x640, 1.1 ms against 8.6 ms for `jnp.nonzero`
+   and 7 ms for the earlier scan over blocks of 64, whose cumsum XLA runs as a window sum);
 3. returns the two sums added.
 
 The values are the full graph's up to float rounding (the order of additions; and where the
@@ -40,7 +41,7 @@ from dirax.ir.semantics import hash_uniform
 # Flagged samples per chunk: large enough that XLA's per-op overhead (the fusion barriers are
 # conditionals) is amortised, small enough that a sparse edge set costs little more than itself.
 CHUNK = 4096
-BLOCK = 64
+WORD = 32  # flags per packed word (uint32: JAX keeps 64-bit integers off by default)
 
 
 def lower_sparse(graph: Graph, shape: tuple[int, ...], record, tile_samples=None):
@@ -56,7 +57,7 @@ def lower_sparse(graph: Graph, shape: tuple[int, ...], record, tile_samples=None
         params = {name: jnp.asarray(v, dtype=jnp.float32).reshape(-1) for name, v in params.items()}
         seed = jnp.asarray(seed, dtype=jnp.uint32)
         flags, sums = masked(params, inputs, seed)
-        blocks, counts, ends = _flag_blocks(flags[0].reshape(-1) > 0.0)
+        words, counts, ends = _flag_words(flags[0].reshape(-1) > 0.0)
         count = ends[-1]
         widths = [(h, h) for h in reversed(halo)]
         padded = {
@@ -66,7 +67,9 @@ def lower_sparse(graph: Graph, shape: tuple[int, ...], record, tile_samples=None
         def chunk_sums(start):
             ranks = start + jnp.arange(CHUNK, dtype=jnp.int32)
             valid = ranks < count
-            flat = jnp.where(valid, _ranked(blocks, counts, ends, ranks), 0)
+            flat = jnp.where(valid, _ranked(words, counts, ends, ranks), 0)
+            # stored once: XLA would otherwise fuse the search into every reader of the indices
+            flat = _barrier(flat, _never())
             index = jnp.unravel_index(flat, array_shape)  # array dims: the last axis first
             per_axis = [index[k - 1 - a] for a in range(k)]
             outs = _sample_values(full, per_axis, halo, params, padded, seed)
@@ -84,21 +87,28 @@ def lower_sparse(graph: Graph, shape: tuple[int, ...], record, tile_samples=None
     return jax.jit(fn)
 
 
-def _flag_blocks(flagged):
-    """The flat flags cut into blocks of BLOCK (zero-padded), the flags per block and their
-    running total."""
-    blocks = jnp.concatenate([flagged, jnp.zeros((-flagged.shape[0]) % BLOCK, bool)])
-    blocks = blocks.reshape(-1, BLOCK)
-    counts = jnp.sum(blocks, axis=1, dtype=jnp.int32)
-    return blocks, counts, jnp.cumsum(counts)
+def _flag_words(flagged):
+    """The flat flags packed as the bits of uint32 words (bit i of word w is sample 32 w + i;
+    zero-padded), the set bits per word and their running total."""
+    padded = jnp.concatenate([flagged, jnp.zeros((-flagged.shape[0]) % WORD, bool)])
+    bits = padded.reshape(-1, WORD).astype(jnp.uint32) << jnp.arange(WORD, dtype=jnp.uint32)
+    words = jnp.sum(bits, axis=1, dtype=jnp.uint32)  # distinct bits: the sum is the OR
+    counts = jax.lax.population_count(words).astype(jnp.int32)
+    return words, counts, jnp.cumsum(counts)
 
 
-def _ranked(blocks, counts, ends, ranks):
+def _ranked(words, counts, ends, ranks):
     """Flat indices of the flagged samples of the given ranks (0-based, in index order)."""
-    block = jnp.minimum(jnp.searchsorted(ends, ranks, side="right"), ends.shape[0] - 1)
-    within = ranks - (ends[block] - counts[block])
-    running = jnp.cumsum(blocks[block], axis=1, dtype=jnp.int32)
-    return block * BLOCK + jnp.argmax(running > within[:, None], axis=1).astype(jnp.int32)
+    w = jnp.minimum(jnp.searchsorted(ends, ranks, side="right"), ends.shape[0] - 1)
+    k = ranks - (ends[w] - counts[w])  # the k-th set bit of word w (0-based)
+    word, bit = words[w], jnp.zeros_like(ranks)
+    for width in (16, 8, 4, 2, 1):  # the bit lies in [bit, bit + 2 width): which half?
+        mask = jnp.uint32((1 << width) - 1)
+        below = jax.lax.population_count((word >> bit.astype(jnp.uint32)) & mask).astype(jnp.int32)
+        upper = k >= below
+        k = jnp.where(upper, k - below, k)
+        bit = jnp.where(upper, bit + width, bit)
+    return w * WORD + bit
 
 
 def _input_halo(graph: Graph, k: int) -> tuple[int, ...]:
