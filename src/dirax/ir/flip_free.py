@@ -19,8 +19,8 @@ at the flagged samples. The record's `masked` graph gives the first part and the
 outputs are, per summed output of the graph, the AD density where no flip is seen and 0 where
 one is (summed), then the flag field, 1.0 where one is. The flags compare the routed
 conditions packed as bits of float codes, one neighbour read per code and half kernel
-(`adelta.transform._flagged`). The NumPy reference never uses it (it
-is the definition): the record changes speed, and sums only by float rounding.
+(`adelta.transform._flagged`). The NumPy reference never uses the record (it is the
+definition): the record changes speed, and sums only by float rounding.
 
 A program that reads neighbours itself (NEIGHBOR in its own graph) gets no record: the AD rule
 of NEIGHBOR moves an adjoint to another sample, which need not be flagged.
