@@ -39,7 +39,7 @@ import jax
 import numpy as np
 
 import dirax as dx
-from dirax.backends import jax_backend
+from dirax.backends import jax as jax_backend
 from dirax.compile import compile_graph
 from dirax.dsl.params import resolve
 

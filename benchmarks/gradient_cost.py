@@ -7,7 +7,7 @@ its compile) and then timed round-robin in the same run (`common.interleaved_tim
   Aδ vjp           the lowered Aδ gradient graph (`compile_graph(prog, "adelta")`) with the
                    cotangent fields as inputs: forward and backward in one call (it recomputes
                    the forward), returning the 80 summed gradient components; lowered
-                   sparsely (`backends.jax_sparse`: AD over the grid, the full graph only at
+                   sparsely (`backends.jax.sparse`: AD over the grid, the full graph only at
                    the samples near an edge)
   Aδ vjp, dense lowering   the same graph through `jax_backend.lower_dense` (every sample in
                    full, as before the sparse lowering), for the speed-up in the same run
@@ -57,7 +57,8 @@ import jax.numpy as jnp
 import numpy as np
 
 import dirax as dx
-from dirax.backends import jax_backend, numpy_ref
+from dirax.backends import jax as jax_backend
+from dirax.backends import numpy_ref
 from dirax.compile import compile_graph
 from dirax.dsl.params import resolve
 from dirax.shaders import olympic_rings
@@ -337,7 +338,7 @@ def measure(args, size, machine, scratch: Path, slow_repeats, fast_repeats) -> i
     def numpy_call(kind):
         inputs = np_cot if kind == "adelta" else None
         graph = np_graphs[kind]
-        return lambda: numpy_ref.evaluate(graph, size, np_values, inputs, 0, np.float32)
+        return lambda: numpy_ref.evaluate(graph, size, np_values, inputs, seed=0, dtype=np.float32)
 
     np_sums = np.asarray(numpy_call("adelta")().sums, np.float64)
     dense_sums = np.asarray(outs["Aδ vjp, dense lowering"][1], np.float64)

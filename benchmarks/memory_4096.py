@@ -38,7 +38,7 @@ def child(kind: str, size: int) -> dict:
     import numpy as np
 
     import dirax  # noqa: F401  (the baseline pays for the imports a render pays for)
-    from dirax.backends import jax_backend  # noqa: F401  (imports JAX)
+    from dirax.backends import jax as jax_backend  # noqa: F401  (imports JAX)
     from dirax.shaders.olympic_rings import olympic_rings
 
     start = time.perf_counter()
@@ -75,7 +75,8 @@ def run_child(kind: str, size: int, mem_gb: float) -> dict:
 
 
 def tile_rows(size: int) -> list[list[object]]:
-    from dirax.backends import jax_backend, numpy_ref
+    from dirax.backends import jax as jax_backend
+    from dirax.backends import numpy_ref
     from dirax.backends.grid import plan_tile_shape
 
     rows = []

@@ -34,7 +34,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from dirax.backends import jax_backend, numpy_ref
+from dirax.backends import jax as jax_backend
+from dirax.backends import numpy_ref
 from dirax.compile import compile_graph
 from dirax.dsl.params import resolve
 from dirax.ir.graph import topo_order

@@ -41,8 +41,7 @@ def _transform_vjp(transform: str, program, params, cotangent, backend, seed, dt
     graph = compile_graph(program, transform)
     shape, inputs = cotangent_fields(program, cotangent)
     values = resolve(program.params, params, program.name)
-    options = {"dtype": np.dtype(dtype)} if dtype is not None and backend == "numpy" else {}
-    result = get_backend(backend).evaluate(graph, shape, values, inputs, seed=seed, **options)
+    result = get_backend(backend).evaluate(graph, shape, values, inputs, seed=seed, dtype=dtype)
     return unflatten(program, result.sums)
 
 

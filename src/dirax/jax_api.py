@@ -12,7 +12,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from dirax.backends import jax_backend
+from dirax.backends import jax as jax_backend
 from dirax.compile import compile_graph
 from dirax.errors import GradientError, ParamError, check_seed
 

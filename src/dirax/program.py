@@ -52,10 +52,7 @@ def evaluate_fields(graph, shape, values, channels, backend, seed, check, dtype)
     path of programs and of the objects built from them (smoothed programs)."""
     seed = check_seed(seed)
     module = get_backend(backend)
-    options = {"dtype": np.dtype(dtype)} if dtype is not None and backend == "numpy" else {}
-    if dtype is not None and backend != "numpy" and np.dtype(dtype) != np.float32:
-        raise DiraxError("the jax backend runs float32; use backend='numpy' for float64")
-    result = module.evaluate(graph, tuple(shape), values, seed=seed, check=check, **options)
+    result = module.evaluate(graph, tuple(shape), values, seed=seed, check=check, dtype=dtype)
     return stack_channels(result.fields, channels)
 
 

@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 
 import dirax as dx
-from dirax.backends import jax_backend, jax_sparse, numpy_ref
+from dirax.backends import jax as jax_backend
+from dirax.backends import numpy_ref
+from dirax.backends.jax import sparse as jax_sparse
 from dirax.compile import compile_graph
 from dirax.ir import Graph
 from dirax.ir.flip_free import flip_free_of

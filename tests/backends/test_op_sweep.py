@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dirax.backends import jax_backend, numpy_ref
+from dirax.backends import jax as jax_backend
+from dirax.backends import numpy_ref
 from dirax.ir import Graph, GraphBuilder, Op, ParamSpec, verify
 
 SHAPE = (13, 7)  # x, y: odd sizes catch layout mistakes

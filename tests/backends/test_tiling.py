@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import dirax as dx
-from dirax.backends import jax_backend, numpy_ref
+from dirax.backends import jax as jax_backend
+from dirax.backends import numpy_ref
 from dirax.backends.grid import Grid, plan_tile_shape, tiles
 from dirax.compile import compile_graph
 from dirax.ir import Graph, GraphBuilder, Op, ParamSpec
@@ -109,7 +110,7 @@ def test_stencil_gradient_counts_samples_beyond_the_border(rng):
 
 
 def test_large_graphs_get_smaller_tiles():
-    from dirax.backends.jax_backend import (
+    from dirax.backends.jax.dense import (
         DEFAULT_TILE_SAMPLES,
         LARGE_GRAPH_TILE_SAMPLES,
         auto_tile_samples,

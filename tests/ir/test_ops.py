@@ -1,6 +1,6 @@
 """Every op has an arity, a semantics entry (or needs the grid), and sits in sane groups."""
 
-from dirax.backends import jax_backend
+from dirax.backends import jax as jax_backend
 from dirax.ir import ops
 from dirax.ir.ops import Op
 from dirax.ir.semantics import NEEDS_GRID, SEMANTICS

@@ -14,7 +14,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import dirax as dx
-from dirax.backends import jax_backend, numpy_ref
+from dirax.backends import jax as jax_backend
+from dirax.backends import numpy_ref
 from dirax.compile import compile_graph
 from dirax.ir import verify
 from dirax.transforms.ad import ad_transform

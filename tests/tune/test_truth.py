@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import dirax as dx
-from dirax.backends import jax_backend
+from dirax.backends import jax as jax_backend
 from dirax.compile import compile_graph
 from dirax.tune import truth as T
 from dirax.tune.evaluate import Evaluator

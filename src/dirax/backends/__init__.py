@@ -10,11 +10,12 @@ import importlib
 
 from dirax.errors import DiraxError
 
-BACKENDS = {"numpy": "dirax.backends.numpy_ref", "jax": "dirax.backends.jax_backend"}
+BACKENDS = {"numpy": "dirax.backends.numpy_ref", "jax": "dirax.backends.jax"}
 
 
 def get_backend(name: str):
-    """The backend module called `name` (it provides `evaluate(graph, shape, params, ...)`)."""
+    """The backend module called `name`. Every backend provides the same
+    `evaluate(graph, shape, params, inputs=None, *, seed, check, dtype=None) -> Evaluation`."""
     if name not in BACKENDS:
         raise DiraxError(f"unknown backend {name!r}; choose one of: {', '.join(BACKENDS)}")
     return importlib.import_module(BACKENDS[name])

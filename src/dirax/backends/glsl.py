@@ -5,7 +5,7 @@ A backend: it lowers the graph it is given and never imports a transform. `print
 table `CODE_FOR_OP` (op -> template over the operands `{0}`, `{1}`, ...). A node read more than
 once, counting every place a template names it, becomes one variable; a node read once is
 inlined into its user (up to `MAX_INLINE_DEPTH` levels, so expressions stay readable). Ops the
-table lacks are collected and reported in one `UnsupportedOpError`.
+table lacks are collected and reported in one `UnsupportedOpError` (`common.check_supported`).
 
 The meaning is that of `dirax.ir.semantics` (the NumPy definition), also where GLSL's built-ins
 say something else or leave the result undefined: `pow` of negative bases and `0 ** 0`,
@@ -26,11 +26,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dirax.backends.common import check_supported
 from dirax.errors import UnsupportedOpError
 from dirax.ir.graph import Graph
 from dirax.ir.node import Node
 from dirax.ir.ops import DType, Op
-from dirax.ir.semantics import _AXIS_PRIMES
+from dirax.ir.semantics import AXIS_PRIMES
 
 # Bit patterns: GLSL ES 3.0 has no literal for infinity or NaN.
 INF = "uintBitsToFloat(0x7f800000u)"
@@ -84,6 +85,10 @@ UNSUPPORTED = {
     Op.NEIGHBOR: "the value at the neighbouring pixel (Aδ graphs); needs re-evaluation per pixel",
 }
 SUPPORTED = frozenset(CODE_FOR_OP) | LEAVES
+GLSL_ADVICE = (
+    "Export the program itself (its forward graph), not a gradient or other transform of it, "
+    "and render those parts with backend='numpy' or 'jax'."
+)
 
 _FMIX = """highp uint dx_fmix32(highp uint h) {
     h ^= h >> 16u;
@@ -130,8 +135,8 @@ float dx_erf(float x) {
 // dirax's counter-based hash (semantics.hash_uniform): uniform in [0, 1) from the pixel index
 float dx_random(highp uint stream, highp uvec2 index) {{
     highp uint h = dx_fmix32(DX_SEED * 0x9E3779B9u + stream);
-    h = dx_fmix32(h ^ (index.x * 0x{_AXIS_PRIMES[0]:08X}u));
-    h = dx_fmix32(h ^ (index.y * 0x{_AXIS_PRIMES[1]:08X}u));
+    h = dx_fmix32(h ^ (index.x * 0x{AXIS_PRIMES[0]:08X}u));
+    h = dx_fmix32(h ^ (index.y * 0x{AXIS_PRIMES[1]:08X}u));
     return float(h >> 8u) * 5.9604644775390625e-08;
 }}""",
 }
@@ -181,20 +186,14 @@ def check_glsl(graph: Graph) -> None:
             f"GLSL export draws images over two axes (x, y); program {graph.name!r} has axes "
             f"{graph.axes}"
         )
-    missing = Counter(n.op for n in graph.nodes if n.op not in SUPPORTED)
-    if not missing:
-        return
-    lines = []
-    for op, count in sorted(missing.items(), key=lambda kv: kv[0].name):
-        first = next(n for n in graph.nodes if n.op is op)
-        where = f", first at {first.loc}" if first.loc else ""
-        reason = UNSUPPORTED.get(op, "no GLSL rule yet")
-        lines.append(f"  {op.name.lower()} ({count} node{'s' * (count > 1)}{where}): {reason}")
-    raise UnsupportedOpError(
-        f"GLSL cannot print {len(missing)} op(s) used by {graph.name!r}:\n"
-        + "\n".join(lines)
-        + "\nExport the program itself (its forward graph), not a gradient or other transform "
-        "of it, and render those parts with backend='numpy' or 'jax'."
+    check_supported(
+        graph,
+        SUPPORTED,
+        "glsl",
+        subject="GLSL",
+        verb="print",
+        reason=lambda op: UNSUPPORTED.get(op, "no GLSL rule yet"),
+        advice=GLSL_ADVICE,
     )
 
 

@@ -1,28 +1,30 @@
 """The NumPy reference interpreter: the definition of dirax semantics.
 
-A plain loop over the linearized graph (`graph.nodes`), looking each op up in the semantics
-table; leaves and NEIGHBOR read the grid. Every other backend is tested against this one. It
-runs in float32 or float64, processes large grids tile by tile, and frees each intermediate
-value after its last use so memory stays bounded.
+The shared loop over the linearized graph (`common.run_graph`), with the semantics table as
+its op table and `RegionLeaves` reading the leaves and NEIGHBOR off the grid. Every other
+backend is tested against this one. It runs in float32 or float64, processes large grids tile
+by tile, and frees each intermediate value after its last use so memory stays bounded.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from dirax.analysis import stencil_radius
+from dirax.backends.common import Evaluation, output_roles, run_graph, warn_if_nonfinite
+
+# re-exported: the warning is filtered and documented under this module's name
+from dirax.backends.common import NonFiniteWarning as NonFiniteWarning
 from dirax.backends.grid import Grid, crop, plan_tile_shape, tiles, window
-from dirax.errors import NonFiniteError, warn_user
+from dirax.errors import NonFiniteError
 from dirax.ir.graph import Graph
 from dirax.ir.node import Node
-from dirax.ir.ops import DType, Op
+from dirax.ir.ops import DType
 from dirax.ir.semantics import SEMANTICS, hash_uniform
 
 DEFAULT_TILE_SAMPLES = 2**18
-
-
-class NonFiniteWarning(UserWarning):
-    """A program produced NaN or Inf somewhere; run with check=True to find the node."""
 
 
 def _axis_index(region: Grid, axis: int) -> np.ndarray:
@@ -41,24 +43,38 @@ def _shift(value: np.ndarray, region: Grid, axis: int, offset: int) -> np.ndarra
     return np.take(value, np.clip(np.arange(n) + offset, 0, n - 1), axis=dim)
 
 
-def _leaf(node: Node, region: Grid, params, inputs, seed: int, dtype) -> np.ndarray:
-    op = node.op
-    if op is Op.CONST:
-        return np.asarray(node.arg, dtype=np.bool_ if node.dtype is DType.BOOL else dtype)
-    if op is Op.AXIS:
-        return (_axis_index(region, node.arg) + 0.5).astype(dtype)
-    if op is Op.PARAM:
-        name, index = node.arg
-        return np.asarray(params[name][index], dtype=dtype)
-    if op is Op.INPUT:
-        return np.asarray(inputs[node.arg], dtype=dtype)
-    if op is Op.RANDOM:
+@dataclass(frozen=True)
+class RegionLeaves:
+    """The reference leaf reader (`common.LeafReader`): every sample of `region` at once, in
+    `dtype`; `inputs` are laid out over `region` already."""
+
+    region: Grid
+    params: dict[str, np.ndarray]
+    inputs: dict[str, np.ndarray]
+    seed: int
+    dtype: np.dtype
+
+    def const(self, value, dtype: DType) -> np.ndarray:
+        return np.asarray(value, dtype=np.bool_ if dtype is DType.BOOL else self.dtype)
+
+    def axis(self, axis: int) -> np.ndarray:
+        return (_axis_index(self.region, axis) + 0.5).astype(self.dtype)
+
+    def param(self, name: str, index: int) -> np.ndarray:
+        return np.asarray(self.params[name][index], dtype=self.dtype)
+
+    def input(self, name: str) -> np.ndarray:
+        return np.asarray(self.inputs[name], dtype=self.dtype)
+
+    def random(self, stream: int) -> np.ndarray:
         indices = [
-            _axis_index(region, a).astype(np.int64).astype(np.uint32)
-            for a in range(len(region.shape))
+            _axis_index(self.region, a).astype(np.int64).astype(np.uint32)
+            for a in range(len(self.region.shape))
         ]
-        return hash_uniform(np, indices, node.arg, seed).astype(dtype)
-    raise AssertionError(op)
+        return hash_uniform(np, indices, stream, self.seed).astype(self.dtype)
+
+    def neighbor(self, node: Node, values) -> np.ndarray:
+        return _shift(values[node.src[0].id], self.region, *node.arg)
 
 
 def evaluate_region(
@@ -75,29 +91,13 @@ def evaluate_region(
     `inputs` fields must already be laid out over `region`. With keep_all, every node's value
     is returned too (for locating NaNs); otherwise values are freed after their last use.
     """
-    inputs = inputs or {}
-    nodes = graph.nodes
-    last_use = {}
-    for i, node in enumerate(nodes):
-        for s in node.src:
-            last_use[s.id] = i
-    keep = {o.id for o in graph.outputs}
-    values: dict[int, np.ndarray] = {}
+    reader = RegionLeaves(region, params, inputs or {}, seed, np.dtype(dtype))
+
+    def cast(node: Node, value):
+        return np.asarray(value, dtype=dtype) if node.dtype is DType.FLOAT else value
+
     with np.errstate(all="ignore"):
-        for i, node in enumerate(nodes):
-            if not node.src:
-                value = _leaf(node, region, params, inputs, seed, dtype)
-            elif node.op is Op.NEIGHBOR:
-                value = _shift(values[node.src[0].id], region, *node.arg)
-            else:
-                value = SEMANTICS[node.op](*[values[s.id] for s in node.src])
-                if node.dtype is DType.FLOAT:
-                    value = np.asarray(value, dtype=dtype)
-            values[node.id] = value
-            if not keep_all:
-                for sid in {s.id for s in node.src}:
-                    if last_use[sid] == i and sid not in keep:
-                        del values[sid]
+        values = run_graph(graph, reader, SEMANTICS, cast, free_dead=not keep_all)
     outs = [np.broadcast_to(values[o.id], region.array_shape) for o in graph.outputs]
     return outs, values if keep_all else {}
 
@@ -130,37 +130,24 @@ def _raise_nonfinite(graph, region, params, inputs, seed, dtype) -> None:
     raise NonFiniteError(nonfinite_message(graph, node, int(bad.sum())))
 
 
-class Evaluation:
-    """Fields (outputs not summed, over the grid) and sums (outputs summed over the grid)."""
-
-    def __init__(self, fields: list[np.ndarray], sums: list[np.ndarray]):
-        self.fields = fields
-        self.sums = sums
-
-
-def output_roles(graph: Graph) -> tuple[list[int], list[int], tuple[int, ...]]:
-    """Indices of field outputs, of summed outputs, and the padding of the summed region."""
-    summed = list(graph.meta.get("sum_outputs", ()))
-    fields = [i for i in range(len(graph.outputs)) if i not in summed]
-    pad = tuple(graph.meta.get("sum_pad", (0,) * len(graph.axes)))
-    return fields, summed, pad
-
-
 def evaluate(
     graph: Graph,
     shape: tuple[int, ...],
     params: dict[str, np.ndarray],
     inputs: dict[str, np.ndarray] | None = None,
+    *,
     seed: int = 0,
-    dtype=np.float32,
-    tile_samples: int = DEFAULT_TILE_SAMPLES,
     check: bool = False,
+    dtype=None,
+    tile_samples: int = DEFAULT_TILE_SAMPLES,
 ) -> Evaluation:
-    """Evaluate `graph` over a grid of `shape` samples (axis order), tile by tile.
+    """Evaluate `graph` over a grid of `shape` samples (axis order), tile by tile, in `dtype`
+    (float32 when None; float64 for reference values).
 
     Summed outputs (graph.meta["sum_outputs"]) are added up over the grid padded by
     graph.meta["sum_pad"]; the others come back as arrays of the grid's array shape.
     """
+    dtype = np.dtype(np.float32 if dtype is None else dtype)
     grid = Grid(tuple(shape))
     field_ids, sum_ids, pad = output_roles(graph)
     region = grid.extended(pad)
@@ -183,16 +170,6 @@ def evaluate(
             sums[j] = sums[j] + np.sum(outs[i], dtype=np.float64)
     warn_if_nonfinite(graph, fields, sums)
     return Evaluation(fields, sums)
-
-
-def warn_if_nonfinite(graph: Graph, fields, sums) -> None:
-    bad = sum(int(np.size(f) - np.isfinite(f).sum()) for f in [*fields, *sums])
-    if bad:
-        warn_user(
-            f"program {graph.name!r} produced NaN/Inf at {bad} samples; "
-            "run with check=True (CLI: --check) to find the node that produced them",
-            NonFiniteWarning,
-        )
 
 
 def _intersect(a: Grid, b: Grid) -> Grid | None:

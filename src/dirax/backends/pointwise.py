@@ -7,7 +7,7 @@ clamps, so it equals x's own cone evaluated with every leaf moved by o along a: 
 shifted index, INPUT and RANDOM their values there. After this pass NEIGHBOR appears only on
 leaves (a chain of reads of one leaf, at most one per axis), so each sample's values depend on
 that sample's indices alone, and a backend can evaluate the graph on any list of samples (the
-sparse Aδ lowering, `backends.jax_sparse`). The cost: a value read at several offsets is
+sparse Aδ lowering, `backends.jax.sparse`). The cost: a value read at several offsets is
 computed once per offset; hash-consing shares what does not depend on the shift.
 """
 

@@ -80,7 +80,7 @@ assert set(SEMANTICS) | NEEDS_GRID == set(Op), "every op needs semantics"
 # The value at a sample depends only on its integer grid index, the stream id and the seed, so
 # neighbour reads and tiles agree. Written against an array module `xp` (numpy or jax.numpy)
 # so that the JAX backend runs this very function.
-_AXIS_PRIMES = (0x9E3779B1, 0x85EBCA77, 0xC2B2AE3D, 0x27D4EB2F)
+AXIS_PRIMES = (0x9E3779B1, 0x85EBCA77, 0xC2B2AE3D, 0x27D4EB2F)
 
 
 def _fmix32(xp, h):
@@ -96,5 +96,5 @@ def hash_uniform(xp, indices, stream: int, seed):
     """Uniform [0, 1) numbers from uint32 grid indices (one array per axis), a stream and a seed."""
     h = _fmix32(xp, xp.asarray(seed, dtype=xp.uint32) * xp.uint32(0x9E3779B9) + xp.uint32(stream))
     for axis, index in enumerate(indices):
-        h = _fmix32(xp, h ^ (index * xp.uint32(_AXIS_PRIMES[axis % len(_AXIS_PRIMES)])))
+        h = _fmix32(xp, h ^ (index * xp.uint32(AXIS_PRIMES[axis % len(AXIS_PRIMES)])))
     return (h >> xp.uint32(8)).astype(xp.float32) * xp.float32(2.0**-24)

@@ -30,7 +30,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from dirax.analysis import dirac_params
-from dirax.backends import jax_backend
+from dirax.backends import jax as jax_backend
 from dirax.dsl.params import resolve
 from dirax.errors import GradientError, check_seed
 from dirax.ir.graph import Graph

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dirax.backends import jax_backend
+from dirax.backends import jax as jax_backend
 from dirax.dsl.params import resolve
 from dirax.smoothing import constant_rho
 from dirax.transforms.smooth import SmoothOptions, smooth_transform

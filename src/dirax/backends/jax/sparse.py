@@ -4,15 +4,14 @@ A graph with a flip-free record (`ir.flip_free`) equals its cheap AD twin wherev
 condition flips along a half kernel, and edges are sparse. So one call:
 
 1. evaluates the record's `masked` graph over the grid with the dense tiled lowering
-   (`jax_backend.lower_dense`): the AD densities summed where no flip is seen, and the flag
+   (`jax.dense.lower_dense`): the AD densities summed where no flip is seen, and the flag
    field saying where one is;
 2. runs the full graph, made pointwise (`backends.pointwise`), on the flagged samples in
    chunks of CHUNK (a `while_loop` with as many trips as the flags need, so the work follows
    the number of edge samples). A chunk finds its samples by rank with a two-level search:
    the flags are packed as bits of 32-bit words, a binary search over the running count of
-   set bits per word finds the word, and five popcount halvings find the bit (for the 9,778
-   flagged samples of olympic_rings at 960x640, 1.1 ms against 8.6 ms for `jnp.nonzero`
-   and 7 ms for the earlier scan over blocks of 64, whose cumsum XLA runs as a window sum);
+   set bits per word finds the word, and five popcount halvings find the bit (much faster
+   than `jnp.nonzero` or a scan over blocks, whose cumsum XLA runs as a window sum);
 3. returns the two sums added.
 
 The values are the full graph's up to float rounding (the order of additions; and where the
@@ -22,19 +21,24 @@ loop runs as many chunks as the member with the most flagged samples needs.
 
 Random variables (§3.3) jitter the geometry per sample, so early in a fit many samples are
 flagged, and each costs more than in the dense lowering (its random draws are recomputed at
-every neighbour). Falling back to the dense lowering above 25% flagged samples was tried: it
-made the demo fit's loop slower (21.2 s against 16.0 s without it, 4 restarts x 400 iterations
-at 240x160) and its compile 15 s longer, so every step takes this path.
+every neighbour). Falling back to the dense lowering when many samples are flagged was tried
+and made the demo fit slower to run and to compile, so every step takes this path. The
+measurements behind these choices are in benchmarks/RESULTS.md ("moved from the docstrings").
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, replace
+
 import jax
 import jax.numpy as jnp
 
-from dirax.backends.jax_backend import LOWERING, _barrier, _never, barrier_nodes, lower_dense
+from dirax.backends.common import read_leaf, run_graph
+from dirax.backends.jax.dense import lower_dense
+from dirax.backends.jax.lowering import LOWERING, barrier, barriers_for, opaque_false
 from dirax.backends.pointwise import leaf_shift, pointwise_graph
 from dirax.ir.graph import Graph
+from dirax.ir.node import Node
 from dirax.ir.ops import DType, Op
 from dirax.ir.semantics import hash_uniform
 
@@ -45,7 +49,7 @@ WORD = 32  # flags per packed word (uint32: JAX keeps 64-bit integers off by def
 
 
 def lower_sparse(graph: Graph, shape: tuple[int, ...], record, tile_samples=None):
-    """A jitted fn with `jax_backend.lower`'s contract (no field outputs: returns None, sums)."""
+    """A jitted fn with `jax.lower`'s contract (no field outputs: returns None, sums)."""
     masked = lower_dense(record.masked, shape, tile_samples)
     full = pointwise_graph(graph)
     k = len(shape)
@@ -69,10 +73,10 @@ def lower_sparse(graph: Graph, shape: tuple[int, ...], record, tile_samples=None
             valid = ranks < count
             flat = jnp.where(valid, _ranked(words, counts, ends, ranks), 0)
             # stored once: XLA would otherwise fuse the search into every reader of the indices
-            flat = _barrier(flat, _never())
+            flat = barrier(flat, opaque_false())
             index = jnp.unravel_index(flat, array_shape)  # array dims: the last axis first
             per_axis = [index[k - 1 - a] for a in range(k)]
-            outs = _sample_values(full, per_axis, halo, params, padded, seed)
+            outs = sample_values(full, per_axis, halo, params, padded, seed)
             return jnp.stack([jnp.sum(jnp.where(valid, o, 0.0)) for o in outs])
 
         def body(state):
@@ -122,41 +126,50 @@ def _input_halo(graph: Graph, k: int) -> tuple[int, ...]:
     return tuple(halo)
 
 
-def _sample_values(graph: Graph, per_axis, halo, params, padded, seed):
+@dataclass(frozen=True)
+class SampleLeaves:
+    """The sparse leaf reader (`common.LeafReader`): the samples listed by `per_axis` (1-D
+    index arrays, one per axis), each moved by `offsets` (axis -> offset). `padded` inputs are
+    zero-padded by `halo` per axis, as the dense lowering pads them. A pointwise graph has
+    NEIGHBOR only on leaves, so NEIGHBOR reads its leaf at the shifted samples."""
+
+    per_axis: list
+    halo: tuple[int, ...]
+    params: dict
+    padded: dict
+    seed: object
+    offsets: dict[int, int]
+
+    def _shifted(self):
+        return [self.per_axis[a] + self.offsets.get(a, 0) for a in range(len(self.per_axis))]
+
+    def const(self, value, dtype: DType):
+        return jnp.asarray(value, jnp.bool_ if dtype is DType.BOOL else jnp.float32)
+
+    def axis(self, axis: int):
+        return self._shifted()[axis].astype(jnp.float32) + 0.5
+
+    def param(self, name: str, index: int):
+        return self.params[name][index]
+
+    def input(self, name: str):  # zero outside the grid, as the dense lowering pads it
+        shifted = self._shifted()
+        at = tuple(shifted[a] + self.halo[a] for a in reversed(range(len(shifted))))
+        return self.padded[name][at]
+
+    def random(self, stream: int):
+        indices = [jax.lax.bitcast_convert_type(s, jnp.uint32) for s in self._shifted()]
+        return hash_uniform(jnp, indices, stream, self.seed)
+
+    def neighbor(self, node: Node, values):
+        base, offsets = leaf_shift(node)
+        return read_leaf(replace(self, offsets=offsets), base)
+
+
+def sample_values(graph: Graph, per_axis, halo, params, padded, seed):
     """The outputs of a pointwise graph at the listed samples (1-D index arrays per axis)."""
-    k = len(per_axis)
-    values: dict[int, object] = {}
-
-    def leaf(node, offsets):
-        op = node.op
-        shifted = [per_axis[a] + offsets.get(a, 0) for a in range(k)]
-        if op is Op.CONST:
-            return jnp.asarray(node.arg, jnp.bool_ if node.dtype is DType.BOOL else jnp.float32)
-        if op is Op.AXIS:
-            return shifted[node.arg].astype(jnp.float32) + 0.5
-        if op is Op.PARAM:
-            name, i = node.arg
-            return params[name][i]
-        if op is Op.INPUT:  # zero outside the grid, as the dense lowering pads it
-            at = tuple(shifted[a] + halo[a] for a in reversed(range(k)))
-            return padded[node.arg][at]
-        if op is Op.RANDOM:
-            indices = [jax.lax.bitcast_convert_type(s, jnp.uint32) for s in shifted]
-            return hash_uniform(jnp, indices, node.arg, seed)
-        raise AssertionError(op)
-
-    barriers = barrier_nodes(graph)  # as the dense lowering: shared costly values stored once
-    never = _never() if barriers else None
-    for node in graph.nodes:
-        if node.op is Op.NEIGHBOR:
-            base, offsets = leaf_shift(node)
-            value = leaf(base, offsets)
-        elif not node.src:
-            value = leaf(node, {})
-        else:
-            value = LOWERING[node.op](*[values[s.id] for s in node.src])
-        if node.id in barriers and jnp.ndim(value) > 0:
-            value = _barrier(value, never)
-        values[node.id] = value
+    reader = SampleLeaves(per_axis, halo, params, padded, seed, offsets={})
+    # as the dense lowering: shared costly values stored once
+    values = run_graph(graph, reader, LOWERING, barriers_for(graph))
     n = per_axis[0].shape[0]
     return [jnp.broadcast_to(values[o.id], (n,)).astype(jnp.float32) for o in graph.outputs]
