@@ -5,8 +5,9 @@ The table maps each op to a `jax.numpy` call: the semantics table's own definiti
 at trace time (`common.run_graph`), so XLA sees a flat elementwise program and fuses it.
 
 XLA fuses a value into every consumer that reads it, recomputing it in each; on a gradient
-graph, where thousands of values are read many times, that duplication grows the program ~30x
-(80 s compiles, 20x slower calls). So each value that is shared and costly to recompute
+graph, where thousands of values are read many times, that duplication multiplies the size of
+the program, its compile time and its run time (the measurement is in benchmarks/RESULTS.md,
+"moved from the docstrings"). So each value that is shared and costly to recompute
 (`barrier_nodes`) is materialized behind a fusion barrier (`barrier`): a conditional on a
 predicate XLA cannot fold (`opaque_false`), whose boundary XLA does not fuse across.
 """
