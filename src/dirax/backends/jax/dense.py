@@ -130,36 +130,77 @@ def _pad_input(field, grid: Grid, before, after):
     return jnp.pad(jnp.asarray(field, dtype=jnp.float32), widths)
 
 
+@dataclass(frozen=True)
+class TilePlan:
+    """How `lower_dense` cuts the evaluated region (the grid padded by the summed outputs'
+    `pad`) into `counts` tiles of `tile` samples per axis, each evaluated over `ext_tile`
+    (itself plus `halo`); `starts` lists each tile's first index (row-major), the slices cut
+    a tile's window back to the tile and the assembled fields back to the grid."""
+
+    grid: Grid
+    region: Grid
+    pad: tuple[int, ...]
+    halo: tuple[int, ...]
+    tile: tuple[int, ...]
+    counts: list[int]
+    ext_tile: tuple[int, ...]
+    covered: list[int]
+    starts: np.ndarray
+    tile_inner: tuple[slice, ...]
+    grid_inner: tuple[slice, ...]
+    # every tile lies inside the region (none overhangs its end)
+    exact_cover: bool
+
+
+def plan_tiles(graph: Graph, shape: tuple[int, ...], tile_samples: int) -> TilePlan:
+    """The tiles of `graph`'s evaluated region over `shape` samples, each at most
+    `tile_samples` samples."""
+    grid = Grid(tuple(shape))
+    _, _, pad = output_roles(graph)
+    region = grid.extended(pad)
+    halo = stencil_radius(graph)
+    tile = plan_tile_shape(region.shape, tile_samples)
+    counts = [math.ceil(n / t) for n, t in zip(region.shape, tile, strict=True)]
+    covered = [c * t for c, t in zip(counts, tile, strict=True)]
+    starts = np.stack(
+        np.meshgrid(*[np.arange(c) * t for c, t in zip(counts, tile, strict=True)], indexing="ij"),
+        axis=-1,
+    ).reshape(-1, len(shape))
+    return TilePlan(
+        grid,
+        region,
+        pad,
+        halo,
+        tile,
+        counts,
+        ext_tile=tuple(t + 2 * h for t, h in zip(tile, halo, strict=True)),
+        covered=covered,
+        starts=starts,
+        tile_inner=tuple(
+            slice(h, h + t) for h, t in zip(reversed(halo), reversed(tile), strict=True)
+        ),
+        grid_inner=tuple(
+            slice(p, p + n) for p, n in zip(reversed(pad), reversed(grid.shape), strict=True)
+        ),
+        exact_cover=all(c == n for c, n in zip(covered, region.shape, strict=True)),
+    )
+
+
 @lru_cache(maxsize=64)
 def lower_dense(graph: Graph, shape: tuple[int, ...], tile_samples: int | None = None):
     """`lower`'s contract, evaluating every output at every sample, tile by tile."""
     check_supported(graph, SUPPORTED, "jax")
     if tile_samples is None:
         tile_samples = auto_tile_samples(graph)
-    grid = Grid(tuple(shape))
-    field_ids, sum_ids, pad = output_roles(graph)
-    region = grid.extended(pad)
-    halo = stencil_radius(graph)
-    tile = plan_tile_shape(region.shape, tile_samples)
-    counts = [math.ceil(n / t) for n, t in zip(region.shape, tile, strict=True)]
+    plan = plan_tiles(graph, shape, tile_samples)
+    grid, region, pad, halo, tile = plan.grid, plan.region, plan.pad, plan.halo, plan.tile
+    field_ids, sum_ids, _ = output_roles(graph)
     k = len(shape)
-    ext_tile = tuple(t + 2 * h for t, h in zip(tile, halo, strict=True))
-    covered = [c * t for c, t in zip(counts, tile, strict=True)]
-    starts = np.stack(
-        np.meshgrid(*[np.arange(c) * t for c, t in zip(counts, tile, strict=True)], indexing="ij"),
-        axis=-1,
-    ).reshape(-1, k)
-    tile_inner = tuple(slice(h, h + t) for h, t in zip(reversed(halo), reversed(tile), strict=True))
-    grid_inner = tuple(
-        slice(p, p + n) for p, n in zip(reversed(pad), reversed(grid.shape), strict=True)
-    )
-    # the samples of a tile's window that lie inside the region (tiles may overhang its end)
-    exact_cover = all(c == n for c, n in zip(covered, region.shape, strict=True))
 
     def summed(out, start):
-        if exact_cover:
+        if plan.exact_cover:
             return jnp.sum(out)
-        inside = True
+        inside = True  # the samples of the tile that lie inside the region
         for a in range(k):
             inside = inside & (axis_index(tile, start, a) < region.shape[a])
         return jnp.sum(jnp.where(inside, out, 0.0))
@@ -169,35 +210,36 @@ def lower_dense(graph: Graph, shape: tuple[int, ...], tile_samples: int | None =
         seed = jnp.asarray(seed, dtype=jnp.uint32)
         # every input padded so that each tile's extended window lies inside it
         before = [p + h for p, h in zip(pad, halo, strict=True)]
-        after = [c - n + p + h for c, n, p, h in zip(covered, grid.shape, pad, halo, strict=True)]
+        after = [
+            c - n + p + h for c, n, p, h in zip(plan.covered, grid.shape, pad, halo, strict=True)
+        ]
         padded = {name: _pad_input(v, grid, before, after) for name, v in inputs.items()}
 
         def one_tile(start):
             origin = [start[a] + region.origin[a] - halo[a] for a in range(k)]
             window = {
                 name: jax.lax.dynamic_slice(
-                    v, [start[a] for a in reversed(range(k))], tuple(reversed(ext_tile))
+                    v, [start[a] for a in reversed(range(k))], tuple(reversed(plan.ext_tile))
                 )
                 for name, v in padded.items()
             }
-            outs = [
-                o[tile_inner] for o in region_values(graph, ext_tile, origin, params, window, seed)
-            ]
+            values = region_values(graph, plan.ext_tile, origin, params, window, seed)
+            outs = [o[plan.tile_inner] for o in values]
             # one stacked field result: XLA gives each separate output its own fusion
             fields = jnp.stack([outs[i] for i in field_ids]) if field_ids else jnp.zeros(0)
             # sums reduce each output where it is computed, never storing it as a field
             sums = jnp.stack([summed(outs[i], start) for i in sum_ids]) if sum_ids else jnp.zeros(0)
             return fields, sums
 
-        if len(starts) == 1:
-            tile_fields, tile_sums = one_tile(jnp.asarray(starts[0], dtype=jnp.int32))
+        if len(plan.starts) == 1:
+            tile_fields, tile_sums = one_tile(jnp.asarray(plan.starts[0], dtype=jnp.int32))
             tile_fields, tile_sums = tile_fields[:, None], tile_sums[None]
         else:
-            tile_fields, tile_sums = jax.lax.map(one_tile, jnp.asarray(starts, jnp.int32))
+            tile_fields, tile_sums = jax.lax.map(one_tile, jnp.asarray(plan.starts, jnp.int32))
             tile_fields = jnp.moveaxis(tile_fields, 0, 1)
         fields = None
         if field_ids:
-            fields = _assemble(tile_fields, counts, tile)[(slice(None), *grid_inner)]
+            fields = _assemble(tile_fields, plan.counts, tile)[(slice(None), *plan.grid_inner)]
         sums = jnp.sum(tile_sums, axis=0) if sum_ids else None
         return fields, sums
 
