@@ -6,6 +6,11 @@ Messages say what is wrong, where (the user's file and line when known) and what
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from types import FrameType
+
 
 class DiraxError(Exception):
     """Base of every error dirax raises on purpose; the CLI prints it without a traceback."""
@@ -58,7 +63,8 @@ def warn_user(message: str, category: type[Warning]) -> None:
     import warnings
 
     package = os.path.dirname(os.path.abspath(__file__)) + os.sep
-    frame, level = sys._getframe(1), 1
+    frame: FrameType | None = sys._getframe(1)
+    level = 1
     while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(package):
         frame, level = frame.f_back, level + 1
     warnings.warn(message, category, stacklevel=level)
@@ -68,6 +74,10 @@ def check_seed(seed) -> int:
     """Seeds are integers in [0, 2**32): raise a DiraxError naming the bad value otherwise."""
     import numbers
 
-    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or not 0 <= seed < 2**32:
+    if (
+        isinstance(seed, bool)
+        or not isinstance(seed, numbers.Integral)
+        or not 0 <= int(seed) < 2**32
+    ):
         raise DiraxError(f"a seed is an integer from 0 to 2**32 - 1, got {seed!r}")
     return int(seed)

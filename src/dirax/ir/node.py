@@ -15,11 +15,16 @@ Argument contract per op (`Node.arg`):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, TypeAlias
 
 import numpy as np
 
 from dirax.ir.ops import ARITY, COMMUTATIVE, LEAF, DType, Op, operand_dtypes, result_dtype
 from dirax.ir.semantics import SEMANTICS
+
+# A node's `arg` has the type its op says (the contract above); a type checker cannot follow an
+# op-dependent type, so readers unpack it as the op promises.
+NodeArg: TypeAlias = Any
 
 
 @dataclass(frozen=True, slots=True)
@@ -43,7 +48,7 @@ class Node:
     op: Op
     dtype: DType
     src: tuple[Node, ...]
-    arg: object = None
+    arg: NodeArg = None
     loc: SourceLoc | None = None
 
     def __repr__(self) -> str:
@@ -51,7 +56,7 @@ class Node:
         return f"%{self.id}:{self.op.name.lower()}{arg}"
 
 
-def _fold(op: Op, values: tuple[object, ...]) -> object:
+def _fold(op: Op, values: tuple[NodeArg, ...]) -> float | bool:
     """Evaluate an op on constant operands with the semantics table, as a Python scalar."""
     with np.errstate(all="ignore"):
         out = SEMANTICS[op](*[np.float64(v) if not isinstance(v, bool) else v for v in values])
@@ -72,12 +77,12 @@ class GraphBuilder:
             return self._make(Op.CONST, DType.BOOL, (), bool(value), None)
         return self._make(Op.CONST, DType.FLOAT, (), float(value), None)
 
-    def leaf(self, op: Op, arg: object, loc: SourceLoc | None = None) -> Node:
+    def leaf(self, op: Op, arg: NodeArg, loc: SourceLoc | None = None) -> Node:
         assert op in LEAF and op is not Op.CONST
         return self._make(op, DType.FLOAT, (), arg, loc)
 
     # --- inner nodes --------------------------------------------------------------------------
-    def node(self, op: Op, *src: Node, arg: object = None, loc: SourceLoc | None = None) -> Node:
+    def node(self, op: Op, *src: Node, arg: NodeArg = None, loc: SourceLoc | None = None) -> Node:
         """The node `op(*src)`, after constant folding and value-preserving identities."""
         if len(src) != ARITY[op]:
             raise ValueError(f"{op.name} takes {ARITY[op]} sources, got {len(src)}")
@@ -101,7 +106,7 @@ class GraphBuilder:
         self._table[key] = node
         return node
 
-    def _simplify(self, op: Op, src: tuple[Node, ...], arg: object) -> Node | None:
+    def _simplify(self, op: Op, src: tuple[Node, ...], arg: NodeArg) -> Node | None:
         consts = [s.arg if s.op is Op.CONST else None for s in src]
         if (
             self.fold_constants

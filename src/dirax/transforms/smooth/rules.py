@@ -21,6 +21,7 @@ A test checks that every op is in each table, in NO_RULE, or structural.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 from dirax.ir.node import Node
 from dirax.ir.ops import COMPARISON, LEAF, DType, Op
@@ -30,8 +31,10 @@ from dirax.transforms.smooth.context import SmoothContext, Stat
 NO_RULE = frozenset({Op.ATAN2, Op.EQ, Op.NE})  # sampled by MC, with a warning
 STRUCTURAL = LEAF | frozenset({Op.NEIGHBOR})
 
+Kernel = Callable[[SmoothContext, Node, Node], K.Moments]
+Distance = Callable[[SmoothContext, Node], Node]
 # op -> (Gaussian kernel (ctx, μ, σ²), box kernel (ctx, μ, h), distance to undefined points)
-UNIVARIATE = {
+UNIVARIATE: dict[Op, tuple[Kernel | None, Kernel | None, Distance | None]] = {
     Op.SQRT: (None, K.b_sqrt, K.sqrt_distance),
     Op.EXP: (K.g_exp, K.b_exp, None),
     Op.LOG: (None, K.b_log, lambda c, x: c.f(Op.ABS, x)),
@@ -51,6 +54,7 @@ def smooth_univariate(ctx: SmoothContext, op: Op, x: Stat) -> K.Moments:
     gaussian, box, distance = UNIVARIATE[op]
     if gaussian is not None:
         return gaussian(ctx, x.mean, x.var)
+    assert box is not None, f"{op.name} has neither a Gaussian nor a box kernel"
     h = K.box_h(ctx, x.var)
     if distance is not None:
         h = K.truncated_h(ctx, h, distance(ctx, x.mean))
@@ -69,7 +73,10 @@ def smooth_power(ctx: SmoothContext, x: Stat, p: float, support=None) -> K.Momen
         if p >= 3 and support is not None and support[0] >= 0.0 and 0 < support[1] < math.inf:
             return K.b_power_on_range(ctx, x.mean, x.var, int(p), support[1])
         return K.g_power(ctx, x.mean, x.var, int(p))
-    h = K.truncated_h(ctx, K.box_h(ctx, x.var), K.power_distance(ctx, x.mean, p))
+    h = K.box_h(ctx, x.var)
+    distance = K.power_distance(ctx, x.mean, p)  # (never None for the p that reach here)
+    if distance is not None:
+        h = K.truncated_h(ctx, h, distance)
     return K.b_power(ctx, x.mean, h, p)
 
 

@@ -11,9 +11,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from dirax.ir.node import Node
 from dirax.ir.ops import COMPARISON, LEAF, LOGIC, DType, Op
+
+if TYPE_CHECKING:  # context.py imports this module
+    from dirax.transforms.smooth.context import SmoothContext
 
 
 # d(-x) = -dx
@@ -150,7 +154,7 @@ assert set(TANGENT_RULES) | NO_TANGENT == set(Op), "every op needs a tangent rul
 class Tangents:
     """Memoised ∂node/∂x_axis (nodes of the output graph) for nodes of the input graph."""
 
-    ctx: object  # SmoothContext
+    ctx: SmoothContext
     _memo: dict[tuple[int, int], Node] = field(default_factory=dict)
     _values: dict[int, Node] = field(default_factory=dict)
 
