@@ -24,7 +24,7 @@ Layers, bottom to top (rank; two layers of one rank may not import each other):
     7 cli          cli.py / cli/ and the cli_*.py modules: the only ones that parse arguments
 
 and two rules ranks cannot say: backends never import a transform, and no module but compile
-imports both a transform and a backend.
+imports both a transform and a backend (the façade only names them).
 """
 
 from __future__ import annotations
@@ -192,8 +192,8 @@ def violations() -> dict[tuple[str, str], list[Import]]:
         if climbs(item):
             found.setdefault((item.importer, item.imported), []).append(item)
     for importer in {item.importer for item in imports}:
-        if layer_of(importer) == "api" and importer.split(".")[1] == "compile":
-            continue
+        if importer == "dirax" or importer.split(".")[1] == "compile":
+            continue  # the façade only names modules; compile is the one path through both
         mine = [item for item in imports if item.importer == importer]
         layers = {layer_of(item.imported) for item in mine}
         if {"transforms", "backends"} <= layers:
