@@ -252,6 +252,21 @@ class BaselineResult:
         }
 
 
+@dataclass(frozen=True)
+class BaselineOptions:
+    """What `run_baseline` is asked beside the method, the program and the target (its
+    keywords, same defaults)."""
+
+    size: tuple[int, int] | None = None
+    restarts: int = 16
+    seed: int = 0
+    time_budget: float = 10.0
+    max_evals: int = 100_000
+    popsize: int | None = None
+    threshold: float | None = None
+    log: object = None
+
+
 def run_baseline(
     method: str,
     program,
@@ -271,37 +286,82 @@ def run_baseline(
     seconds and `max_evals` renders. `popsize` is CMA-ES's population (default 4 + 3 ln n).
     `threshold`: the success threshold (default 2x the best error found); `log(message)` is
     called after each restart."""
+    options = BaselineOptions(
+        size=size,
+        restarts=restarts,
+        seed=seed,
+        time_budget=time_budget,
+        max_evals=max_evals,
+        popsize=popsize,
+        threshold=threshold,
+        log=log,
+    )
+    return run_baseline_with(method, program, target, options)
+
+
+def run_baseline_with(method: str, program, target, options: BaselineOptions) -> BaselineResult:
+    """`run_baseline` with its keywords gathered in `options`."""
     from dirax.optimize.session import target_array
 
+    _check_request(method, options)
+    target = target_array(target, options.size)
+    size = (target.shape[1], target.shape[0])
+    config = FitConfig(
+        size=size, restarts=1, seed=options.seed, method="ad", random_variables=False
+    )
+    view, model = fit_model(program, config.validate())
+    objective = Objective(model, target, config)
+    space = objective.space
+    lam = _population(space.size, options.popsize)
+    evaluator = BatchEvaluator(objective, lam if method == "cma-es" else 1)
+    importlib.import_module("cma" if method == "cma-es" else "scipy.optimize")  # off the clock
+    # the same draws as fit(..., random_variables=False): one generator, all restarts at once
+    rng = np.random.default_rng(options.seed)
+    inits = evaluator.clip(space.to_u(space.random_inits(options.restarts, rng)))
+    traces = _run_restarts(method, evaluator, inits, lam, options)
+    settings = {
+        "size": list(size),
+        "restarts": options.restarts,
+        "seed": options.seed,
+        "time_budget_s": float(options.time_budget),
+        "max_evals": int(options.max_evals),
+        "objective": "sum of all multi-scale loss terms, noise-free renders",
+        **({"popsize": lam, "sigma0": SIGMA0} if method == "cma-es" else {}),
+    }
+    threshold = options.threshold
+    return _result(method, view, space, target, traces, evaluator, inits, threshold, settings)
+
+
+def _check_request(method: str, options: BaselineOptions) -> None:
     if method not in BASELINES:
         raise FitError(
             f"unknown baseline {method!r}; the gradient-free baselines are {', '.join(BASELINES)}"
         )
+    restarts, time_budget, max_evals = options.restarts, options.time_budget, options.max_evals
     if not isinstance(restarts, (int, np.integer)) or restarts < 1:
         raise FitError(f"restarts must be at least 1, got {restarts!r}")
     if not (isinstance(time_budget, (int, float, np.floating)) and time_budget > 0):
         raise FitError(f"time_budget must be > 0 seconds, got {time_budget!r}")
     if not isinstance(max_evals, (int, np.integer)) or max_evals < 1:
         raise FitError(f"max_evals must be a positive integer, got {max_evals!r}")
-    check_seed(seed)
-    target = target_array(target, size)
-    size = (target.shape[1], target.shape[0])
-    config = FitConfig(size=size, restarts=1, seed=seed, method="ad", random_variables=False)
-    view, model = fit_model(program, config.validate())
-    objective = Objective(model, target, config)
-    space = objective.space
-    n = space.size
+    check_seed(options.seed)
+
+
+def _population(n: int, popsize: int | None) -> int:
+    """CMA-ES's population: `popsize`, or 4 + floor(3 ln n) for n parameters."""
     lam = int(popsize or 4 + math.floor(3 * math.log(n)))
     if lam < 2:
         raise FitError(f"the CMA-ES population must be at least 2, got {lam}")
-    evaluator = BatchEvaluator(objective, lam if method == "cma-es" else 1)
-    importlib.import_module("cma" if method == "cma-es" else "scipy.optimize")  # off the clock
-    # the same draws as fit(..., random_variables=False): one generator, all restarts at once
-    inits = evaluator.clip(space.to_u(space.random_inits(restarts, np.random.default_rng(seed))))
-    seeds = np.random.default_rng([seed, 0xC3A]).integers(1, 2**31 - 1, size=restarts)
+    return lam
+
+
+def _run_restarts(method, evaluator, inits, lam: int, options: BaselineOptions) -> list:
+    """The restarts one after another, each from its row of `inits` under its budget."""
+    restarts = options.restarts
+    seeds = np.random.default_rng([options.seed, 0xC3A]).integers(1, 2**31 - 1, size=restarts)
     traces = []
     for r in range(restarts):
-        trace = _Restart(evaluator, float(time_budget), int(max_evals))
+        trace = _Restart(evaluator, float(options.time_budget), int(options.max_evals))
         try:
             trace(inits[r], check=False)  # row 0, whatever the budget: the initialisation
             if method == "cma-es":
@@ -311,21 +371,12 @@ def run_baseline(
         except _OutOfBudget:
             pass
         traces.append(trace)
-        if log:
-            log(
+        if options.log:
+            options.log(
                 f"{BASELINES[method]} restart {r + 1}/{restarts}: best MSE {trace.best_mse:.4g} "
                 f"after {trace.evals} renders, {trace.elapsed():.2f} s"
             )
-    settings = {
-        "size": list(size),
-        "restarts": restarts,
-        "seed": seed,
-        "time_budget_s": float(time_budget),
-        "max_evals": int(max_evals),
-        "objective": "sum of all multi-scale loss terms, noise-free renders",
-        **({"popsize": lam, "sigma0": SIGMA0} if method == "cma-es" else {}),
-    }
-    return _result(method, view, space, target, traces, evaluator, inits, threshold, settings)
+    return traces
 
 
 def _result(method, view, space, target, traces, evaluator, inits, threshold, settings):

@@ -203,6 +203,41 @@ def noise_seeds(config: FitConfig, iteration: int) -> np.ndarray:
     return ((base + np.arange(config.restarts)) % 2**32).astype(np.uint32)
 
 
+@dataclass(frozen=True)
+class LoopSchedule:
+    """The loop's stage schedule (`loss.stage_length`): iterations per stage, how long a
+    stage may go without any improvement, how many stages in all, the stall limit."""
+
+    n_terms: int
+    length: int
+    patience: int
+    total_stages: int
+    stall_limit: int
+
+    @classmethod
+    def of(cls, config: FitConfig, n_terms: int) -> LoopSchedule:
+        length = stage_length(config.iters, n_terms, config.alternations)
+        return cls(
+            n_terms=n_terms,
+            length=length,
+            patience=max(1, length // 4),
+            total_stages=config.alternations * n_terms,
+            stall_limit=config.stall_stages or n_terms,
+        )
+
+
+class _DeviceState:
+    """The batch's (u, Adam state) on the device while the loop runs; `sync` copies them
+    back into the FitState (for checkpoints and on the way out)."""
+
+    def __init__(self, objective: Objective, state: FitState):
+        self.u, self.opt_state = device_state(objective, state)
+
+    def sync(self, state: FitState) -> None:
+        state.u = np.asarray(self.u)
+        state.opt_leaves = [np.asarray(x) for x in jax.tree.leaves(self.opt_state)]
+
+
 def run_loop(
     objective: Objective,
     state: FitState,
@@ -218,56 +253,60 @@ def run_loop(
     whole) the loop raises KeyboardInterrupt with `state` synced. `step` is the compiled step
     (`compile_step`), compiled here when not given."""
     config = objective.config
-    n_terms = objective.loss.n_terms
-    length = stage_length(config.iters, n_terms, config.alternations)
-    patience = max(1, length // 4)
-    total_stages = config.alternations * n_terms
-    stall_limit = config.stall_stages or n_terms
-    u, opt_state = device_state(objective, state)
+    schedule = LoopSchedule.of(config, objective.loss.n_terms)
+    device = _DeviceState(objective, state)
     key = jax.random.PRNGKey(config.seed)
     step = step or compile_step(objective, state, log)
     last_save = time.perf_counter()
-
-    def sync():
-        state.u = np.asarray(u)
-        state.opt_leaves = [np.asarray(x) for x in jax.tree.leaves(opt_state)]
-
     try:
-        while state.stage_index < total_stages and state.iteration < config.iters:
-            if config.time_limit is not None and state.wall >= config.time_limit:
-                break
-            if stop_requested():
-                raise KeyboardInterrupt
-            running = state.status == FitState.RUNNING
-            if not running.any():
-                break
-            stage = state.stage_index % n_terms if config.multiscale else n_terms - 1
-            weights = jnp.asarray(stage_weights(stage, n_terms, only=not config.multiscale))
-            seeds = jnp.asarray(noise_seeds(config, state.iteration))
-            keys = jax.random.split(jax.random.fold_in(key, state.iteration), config.restarts)
-            u_before = u
-            start = time.perf_counter()
-            u, opt_state, loss, mse, noisy, finite = step(
-                u, opt_state, jnp.asarray(running), weights, seeds, keys
-            )
-            loss, mse, finite = np.asarray(loss), np.asarray(mse), np.asarray(finite)
-            noisy = np.asarray(noisy)
-            elapsed = time.perf_counter() - start
-            _record(state, u_before, (loss, mse, noisy), finite, running, elapsed, log)
-            state.iteration += 1
-            state.stage_iter += 1
-            if state.stage_iter >= length or state.stage_since >= patience:
-                # the first walk from coarse to fine may not lower the sharp error: no stalls
-                _end_stage(state, stall_limit if state.stage_index >= n_terms else None, log)
+        while _goes_on(state, schedule, config, stop_requested):
+            loss, mse = _iteration(step, device, state, schedule, config, key, log)
             if progress:
                 progress(state, loss, mse)
             if checkpoint and time.perf_counter() - last_save > config.checkpoint_seconds:
-                sync()
+                device.sync(state)
                 checkpoint(state)
                 last_save = time.perf_counter()
     finally:
-        sync()
+        device.sync(state)
     return state
+
+
+def _goes_on(state: FitState, schedule: LoopSchedule, config: FitConfig, stop_requested):
+    """Whether the loop runs another iteration: budget, time limit, Ctrl-C, restarts left."""
+    if state.stage_index >= schedule.total_stages or state.iteration >= config.iters:
+        return False
+    if config.time_limit is not None and state.wall >= config.time_limit:
+        return False
+    if stop_requested():
+        raise KeyboardInterrupt
+    return bool((state.status == FitState.RUNNING).any())
+
+
+def _iteration(step, device: _DeviceState, state, schedule: LoopSchedule, config, key, log):
+    """One batched step of the running restarts and its book-keeping; (loss, clean MSE)."""
+    n_terms = schedule.n_terms
+    running = state.status == FitState.RUNNING
+    stage = state.stage_index % n_terms if config.multiscale else n_terms - 1
+    weights = jnp.asarray(stage_weights(stage, n_terms, only=not config.multiscale))
+    seeds = jnp.asarray(noise_seeds(config, state.iteration))
+    keys = jax.random.split(jax.random.fold_in(key, state.iteration), config.restarts)
+    u_before = device.u
+    start = time.perf_counter()
+    device.u, device.opt_state, loss, mse, noisy, finite = step(
+        device.u, device.opt_state, jnp.asarray(running), weights, seeds, keys
+    )
+    loss, mse, finite = np.asarray(loss), np.asarray(mse), np.asarray(finite)
+    noisy = np.asarray(noisy)
+    elapsed = time.perf_counter() - start
+    _record(state, u_before, (loss, mse, noisy), finite, running, elapsed, log)
+    state.iteration += 1
+    state.stage_iter += 1
+    if state.stage_iter >= schedule.length or state.stage_since >= schedule.patience:
+        # the first walk from coarse to fine may not lower the sharp error: no stalls
+        stall_limit = schedule.stall_limit if state.stage_index >= n_terms else None
+        _end_stage(state, stall_limit, log)
+    return loss, mse
 
 
 def device_state(objective: Objective, state: FitState):

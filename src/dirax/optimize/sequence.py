@@ -230,6 +230,46 @@ def _held(counts, edit) -> list[str]:
     return [*STYLE, *colors]
 
 
+@dataclass(frozen=True)
+class SequenceOptions:
+    """What `fit_sequence` is asked beside the keyframes (its keywords, same defaults);
+    `config_options` holds the other keyword options, which go to `dx.fit` over
+    FIT_OPTIONS."""
+
+    out: object
+    size: tuple[int, int] | None = None
+    restarts: int = 4
+    iters: int = 300
+    seed: int = 0
+    progress: bool = True
+    first_segments: int = 3
+    candidates: int = 64
+    keep: int = 5
+    depth_iters: int | None = None
+    hold_style: bool = True
+    config_options: dict = field(default_factory=dict)
+
+    def settings(self) -> dict:
+        """The settings recorded in sequence.json."""
+        settings = {
+            "restarts": self.restarts,
+            "iters": self.iters,
+            "seed": self.seed,
+            "first_segments": self.first_segments,
+            "hold_style": self.hold_style,
+        }
+        return settings | {
+            "candidates": self.candidates,
+            "keep": self.keep,
+            **FIT_OPTIONS,
+            **self.config_options,
+        }
+
+    def fit_keywords(self) -> dict:
+        """The keywords every `dx.fit` of the sequence gets."""
+        return {**FIT_OPTIONS, **self.config_options, "prune": False, "progress": self.progress}
+
+
 def fit_sequence(
     targets,
     *,
@@ -251,66 +291,73 @@ def fit_sequence(
     per keyframe; `depth_iters` for the depth pass (default `iters`); `hold_style` keeps the
     widths and colours of the keyframe where a rope entered; other options go to `dx.fit`
     (FitConfig), over FIT_OPTIONS."""
+    request = SequenceOptions(
+        out=out,
+        size=size,
+        restarts=restarts,
+        iters=iters,
+        seed=seed,
+        progress=progress,
+        first_segments=first_segments,
+        candidates=candidates,
+        keep=keep,
+        depth_iters=depth_iters,
+        hold_style=hold_style,
+        config_options=options,
+    )
+    return fit_sequence_with(targets, request)
+
+
+def fit_sequence_with(targets, options: SequenceOptions) -> SequenceResult:
+    """`fit_sequence` with its keywords gathered in `options`: steps 1-4, then the files."""
     start = time.perf_counter()
     frames = load_targets(targets)
-    h0, w0 = frames[0][1].shape[:2]
+    size = _fit_size(frames[0][1].shape, options.size)
+    images = [resize(image, size, name) for name, image in frames]
+    if options.first_segments < 1 or options.candidates < 1 or options.keep < 1:
+        raise FitError("first_segments, candidates and keep must be positive integers")
+    rng = np.random.default_rng(options.seed)
+    fit_options = options.fit_keywords()
+    log = _logger(options.progress)
+    keyframes = _fit_keyframes(frames, images, size, rng, options, fit_options, log)
+    depth_iters = options.depth_iters or options.iters
+    depth_pass = _depth_pass(
+        keyframes[-1], size, options.restarts, depth_iters, options.seed, rng, fit_options, log
+    )
+    _pass_back(keyframes, size)
+    wall = time.perf_counter() - start
+    result = SequenceResult(keyframes, size, depth_pass, wall, options.settings())
+    result.files = write_sequence(options.out, result)
+    return result
+
+
+def _fit_size(shape, size) -> tuple[int, int]:
+    """The fit size: `size`, or the keyframes' (`shape`) at most MAX_WIDTH wide."""
+    h0, w0 = shape[:2]
     if size is None:
         size = (w0, h0) if w0 <= MAX_WIDTH else (MAX_WIDTH, max(2, round(h0 * MAX_WIDTH / w0)))
-    size = tuple(int(s) for s in size)
-    images = [resize(image, size, name) for name, image in frames]
-    if first_segments < 1 or candidates < 1 or keep < 1:
-        raise FitError("first_segments, candidates and keep must be positive integers")
-    rng = np.random.default_rng(seed)
-    settings = {
-        "restarts": restarts,
-        "iters": iters,
-        "seed": seed,
-        "first_segments": first_segments,
-        "hold_style": hold_style,
-    }
-    settings |= {"candidates": candidates, "keep": keep, **FIT_OPTIONS, **options}
-    fit_options = {**FIT_OPTIONS, **options, "prune": False, "progress": progress}
+    return tuple(int(s) for s in size)
 
+
+def _logger(progress: bool):
     def log(message):
         if progress:
             print(f"dirax fit-sequence: {message}", flush=True)
 
+    return log
+
+
+def _fit_keyframes(frames, images, size, rng, options, fit_options, log) -> list[Keyframe]:
+    """Steps 1-2 over the keyframes in order, each fit started from the previous result."""
     params, counts, lineage, keyframes = {}, (), [], []
     for f, ((source, _), target) in enumerate(zip(frames, images, strict=True)):
         tick = time.perf_counter()
-        layout = _next_layout(f, source, target, params, counts, lineage, first_segments)
-        if layout is None:  # no new colour: grow a rope by a segment
-            edit, counts, inits, decision = rope_init.grow(
-                params, counts, target, size, rng, candidates, keep
-            )
-            lineage = [*lineage]
-            lineage[edit["rope"]] = rope_layout.grow_lineage(lineage[edit["rope"]], edit["kind"])
-            edit |= decision
-            log(
-                f"keyframe {f}: {edit['kind']} rope {edit['rope']} (mse not adding "
-                f"{decision['not_adding_mse']:.4g}, best appended "
-                f"{decision['best_append_mse']:.4g})"
-            )
-        else:
-            edit, params, counts, lineage = layout
-            inits = [params]
-            log(f"keyframe {f}: new rope(s) {edit['ropes']} of {first_segments} segments")
-        held, first_start = (_held(counts, edit) if hold_style else []), inits[0]
-        program = make_rope(counts)
-        if held:
-            free = [p.name for p in program.params if p.name not in held]
-            program = only(program, inits[0], free)
-            inits = [{k: v for k, v in i.items() if k not in held} for i in inits]
-        result = fit(
-            program,
-            target,
-            size=size,
-            restarts=restarts,
-            iters=iters,
-            seed=seed + f,
-            init=[with_noise(i, counts) for i in inits],
-            **fit_options,
+        rope = (params, counts, lineage)
+        edit, params, counts, lineage, inits = _edit(
+            f, source, target, rope, size, rng, options, log
         )
+        held = _held(counts, edit) if options.hold_style else []
+        result = _fit_keyframe(f, target, counts, inits, held, size, options, fit_options)
         params = {k: params[k] for k in held} | _arrays(result.params)
         keyframes.append(
             Keyframe(
@@ -325,17 +372,54 @@ def fit_sequence(
                 target,
                 result.initial,
                 result.image,
-                rope_layout.to_json(first_start),
+                rope_layout.to_json(inits[0]),
             )  # fmt: skip
         )
         log(f"keyframe {f}: {counts} segments, PSNR {keyframes[-1].psnr:.2f} dB")
-    depth_pass = _depth_pass(
-        keyframes[-1], size, restarts, depth_iters or iters, seed, rng, fit_options, log
+    return keyframes
+
+
+def _edit(f, source, target, rope, size, rng, options: SequenceOptions, log):
+    """Step 1 or 2 at keyframe f for `rope` = (params, counts, lineage) fitted so far:
+    (edit, params, counts, lineage, init dicts)."""
+    params, counts, lineage = rope
+    layout = _next_layout(f, source, target, params, counts, lineage, options.first_segments)
+    if layout is not None:
+        edit, params, counts, lineage = layout
+        log(f"keyframe {f}: new rope(s) {edit['ropes']} of {options.first_segments} segments")
+        return edit, params, counts, lineage, [params]
+    # no new colour: grow a rope by a segment
+    edit, counts, inits, decision = rope_init.grow(
+        params, counts, target, size, rng, options.candidates, options.keep
     )
-    _pass_back(keyframes, size)
-    result = SequenceResult(keyframes, size, depth_pass, time.perf_counter() - start, settings)
-    result.files = write_sequence(out, result)
-    return result
+    lineage = [*lineage]
+    lineage[edit["rope"]] = rope_layout.grow_lineage(lineage[edit["rope"]], edit["kind"])
+    edit |= decision
+    log(
+        f"keyframe {f}: {edit['kind']} rope {edit['rope']} (mse not adding "
+        f"{decision['not_adding_mse']:.4g}, best appended "
+        f"{decision['best_append_mse']:.4g})"
+    )
+    return edit, params, counts, lineage, inits
+
+
+def _fit_keyframe(f, target, counts, inits, held, size, options: SequenceOptions, fit_options):
+    """The fit of keyframe f from `inits` (noise scales added), the `held` look frozen."""
+    program = make_rope(counts)
+    if held:
+        free = [p.name for p in program.params if p.name not in held]
+        program = only(program, inits[0], free)
+        inits = [{k: v for k, v in i.items() if k not in held} for i in inits]
+    return fit(
+        program,
+        target,
+        size=size,
+        restarts=options.restarts,
+        iters=options.iters,
+        seed=options.seed + f,
+        init=[with_noise(i, counts) for i in inits],
+        **fit_options,
+    )
 
 
 def _depth_pass(last: Keyframe, size, restarts, iters, seed, rng, fit_options, log) -> dict:

@@ -150,6 +150,56 @@ def _bar(total, initial, enabled):
     return tqdm(total=total, initial=initial, disable=not enabled, unit="it", dynamic_ncols=True)
 
 
+@dataclass(frozen=True)
+class FitOptions:
+    """What `fit` is asked beside the program and the target (its keywords, same defaults);
+    `config_options` holds the other keyword options, which go to `FitConfig`."""
+
+    size: tuple[int, int] | None = None
+    restarts: int = 16
+    iters: int = 2000
+    seed: int = 0
+    method: str = "adelta"
+    random_variables: bool = True
+    out: object = None
+    resume: bool = False
+    prune: bool = True
+    progress: bool = True
+    threshold: float | None = None
+    init: object = None
+    config_options: dict = field(default_factory=dict)
+
+
+class _Progress:
+    """The fit's messages and its progress bar. Messages go to stdout until the bar exists,
+    then through it, so that they do not break its line."""
+
+    def __init__(self, enabled: bool, config: FitConfig):
+        self.enabled = enabled
+        self.config = config
+        self.bar = None
+
+    def log(self, message):
+        if not self.enabled:
+            return
+        (self.bar.write if self.bar is not None else print)(f"dirax fit: {message}")
+
+    def open(self, state: FitState):
+        self.bar = _bar(self.config.iters, state.iteration, self.enabled)
+
+    def show(self, state, loss, mse):
+        running = state.status == FitState.RUNNING
+        best = float(np.min(state.best_mse))
+        median = np.median(loss[running]) if running.any() else np.nan
+        self.bar.set_postfix_str(
+            f"stage {state.stage_index + 1} | restarts {int(running.sum())}/{self.config.restarts} "
+            f"running | loss {median:.4g} | best mse "
+            f"{best:.4g} ({psnr_of_mse(best):.1f} dB)",
+            refresh=False,
+        )
+        self.bar.update(1)
+
+
 def fit(
     program,
     target,
@@ -179,72 +229,106 @@ def fit(
     list of dicts, cycled over the restarts, repeats perturbed (`ParamSpace.inits_from`).
     Other keyword options go to `FitConfig` (learning_rate, schedule, fd_step, ...).
     """
-    if not program.params:
-        raise FitError(f"program {program.name!r} has no parameters to fit")
-    if resume and out is None:
-        raise FitError("resume needs the output directory of the fit to continue (out=...)")
-    target = target_array(target, size)
-    size = (target.shape[1], target.shape[0])
-    if isinstance(restarts, (int, np.integer)) and restarts < 1:
-        raise FitError(f"restarts must be at least 1, got {restarts}")
-    known = {f.name for f in dataclasses.fields(FitConfig)} - {"size"}
-    unknown = sorted(set(options) - known)
-    if unknown:
-        raise FitError(f"fit() got unknown options {unknown}; valid options: {sorted(known)}")
-    config = FitConfig(
+    request = FitOptions(
         size=size,
-        iters=iters,
         restarts=restarts,
+        iters=iters,
         seed=seed,
         method=method,
         random_variables=random_variables,
-        **options,
-    ).validate()
+        out=out,
+        resume=resume,
+        prune=prune,
+        progress=progress,
+        threshold=threshold,
+        init=init,
+        config_options=options,
+    )
+    return fit_with(program, target, request)
+
+
+def fit_with(program, target, options: FitOptions) -> FitResult:
+    """`fit` with its keywords gathered in `options`: check, compile, run, report."""
+    _check_request(program, options)
+    target = target_array(target, options.size)
+    config = fit_config(options, (target.shape[1], target.shape[0]))
     view, model = fit_model(program, config)
     objective = Objective(model, target, config)
     fingerprint = _fingerprint(program, target, config)
-    if resume:
-        state = checkpoint.load(out, fingerprint)
-    else:
-        rng = np.random.default_rng(config.seed)
-        if init is None:
-            inits = objective.space.random_inits(config.restarts, rng)
-        else:
-            inits = objective.space.inits_from(init, config.restarts, rng)
-        state = initial_state(objective, inits)
-    bar = None
-
-    def log(message):
-        if not progress:
-            return
-        (bar.write if bar is not None else print)(f"dirax fit: {message}")
-
-    log(
-        f"compiling one batched step: {program.name} at {size[0]}x{size[1]}, "
-        f"{config.restarts} restarts x {objective.space.size} values, {config.method}"
-        + (" with random variables" if model is not view else "")
+    state = _start_state(objective, options, fingerprint)
+    progress = _Progress(options.progress, config)
+    progress.log(_compile_message(program, config, objective, model is not view))
+    step = compile_step(objective, state, progress.log)
+    state = _run(objective, state, step, progress, options.out, fingerprint)
+    threshold, prune = options.threshold, options.prune
+    result = _result(
+        program, view, objective, state, target, config, threshold, prune, progress.log
     )
-    step = compile_step(objective, state, log)
-    bar = _bar(config.iters, state.iteration, progress)
+    if options.out is not None:
+        result.files = report.write_outputs(options.out, result)
+    return result
 
-    def show(state, loss, mse):
-        running = state.status == FitState.RUNNING
-        best = float(np.min(state.best_mse))
-        median = np.median(loss[running]) if running.any() else np.nan
-        bar.set_postfix_str(
-            f"stage {state.stage_index + 1} | restarts {int(running.sum())}/{config.restarts} "
-            f"running | loss {median:.4g} | best mse "
-            f"{best:.4g} ({psnr_of_mse(best):.1f} dB)",
-            refresh=False,
-        )
-        bar.update(1)
 
+def _check_request(program, options: FitOptions) -> None:
+    if not program.params:
+        raise FitError(f"program {program.name!r} has no parameters to fit")
+    if options.resume and options.out is None:
+        raise FitError("resume needs the output directory of the fit to continue (out=...)")
+
+
+def fit_config(options: FitOptions, size: tuple[int, int]) -> FitConfig:
+    """The validated FitConfig of a fit at `size` (the target's); unknown options refused."""
+    restarts = options.restarts
+    if isinstance(restarts, (int, np.integer)) and restarts < 1:
+        raise FitError(f"restarts must be at least 1, got {restarts}")
+    known = {f.name for f in dataclasses.fields(FitConfig)} - {"size"}
+    unknown = sorted(set(options.config_options) - known)
+    if unknown:
+        raise FitError(f"fit() got unknown options {unknown}; valid options: {sorted(known)}")
+    return FitConfig(
+        size=size,
+        iters=options.iters,
+        restarts=restarts,
+        seed=options.seed,
+        method=options.method,
+        random_variables=options.random_variables,
+        **options.config_options,
+    ).validate()
+
+
+def _start_state(objective: Objective, options: FitOptions, fingerprint: dict) -> FitState:
+    """The checkpoint's state when resuming, else the restarts' initial draws (or `init`)."""
+    if options.resume:
+        return checkpoint.load(options.out, fingerprint)
+    config = objective.config
+    rng = np.random.default_rng(config.seed)
+    if options.init is None:
+        inits = objective.space.random_inits(config.restarts, rng)
+    else:
+        inits = objective.space.inits_from(options.init, config.restarts, rng)
+    return initial_state(objective, inits)
+
+
+def _compile_message(program, config: FitConfig, objective: Objective, noisy: bool) -> str:
+    width, height = config.size
+    return (
+        f"compiling one batched step: {program.name} at {width}x{height}, "
+        f"{config.restarts} restarts x {objective.space.size} values, {config.method}"
+        + (" with random variables" if noisy else "")
+    )
+
+
+def _run(objective, state, step, progress: _Progress, out, fingerprint) -> FitState:
+    """The loop under a progress bar; Ctrl-C stops it with a checkpoint (when `out`)."""
+    progress.open(state)
     saver = (lambda s: checkpoint.save(out, s, fingerprint)) if out is not None else None
     try:
         with _StopOnSignal() as stop:
-            state = run_loop(objective, state, show, saver, log, stop.requested, step)
+            state = run_loop(
+                objective, state, progress.show, saver, progress.log, stop.requested, step
+            )
     except KeyboardInterrupt:
-        bar.close()
+        progress.bar.close()
         if saver is None:
             raise FitInterrupted(
                 "fit interrupted; no --out was given, so nothing was kept"
@@ -254,13 +338,10 @@ def fit(
             f"fit interrupted at iteration {state.iteration}; a checkpoint is in {out}. "
             f"Continue with --resume {out}"
         ) from None
-    bar.close()
+    progress.bar.close()
     if saver:
         saver(state)
-    result = _result(program, view, objective, state, target, config, threshold, prune, log)
-    if out is not None:
-        result.files = report.write_outputs(out, result)
-    return result
+    return state
 
 
 def _result(program, view, objective, state, target, config, threshold, prune, log):
@@ -323,4 +404,4 @@ def _result(program, view, objective, state, target, config, threshold, prune, l
     )
 
 
-__all__ = ["FitInterrupted", "FitResult", "fit", "psnr"]
+__all__ = ["FitInterrupted", "FitOptions", "FitResult", "fit", "fit_with", "psnr"]
