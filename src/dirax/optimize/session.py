@@ -251,7 +251,7 @@ def fit_with(program, target, options: FitOptions) -> FitResult:
     """`fit` with its keywords gathered in `options`: check, compile, run, report."""
     _check_request(program, options)
     target = target_array(target, options.size)
-    config = fit_config(options, (target.shape[1], target.shape[0]))
+    config = _fit_config(options, (target.shape[1], target.shape[0]))
     view, model = fit_model(program, config)
     objective = Objective(model, target, config)
     fingerprint = _fingerprint(program, target, config)
@@ -276,7 +276,7 @@ def _check_request(program, options: FitOptions) -> None:
         raise FitError("resume needs the output directory of the fit to continue (out=...)")
 
 
-def fit_config(options: FitOptions, size: tuple[int, int]) -> FitConfig:
+def _fit_config(options: FitOptions, size: tuple[int, int]) -> FitConfig:
     """The validated FitConfig of a fit at `size` (the target's); unknown options refused."""
     restarts = options.restarts
     if isinstance(restarts, (int, np.integer)) and restarts < 1:
