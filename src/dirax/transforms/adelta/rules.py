@@ -2,15 +2,18 @@
 
 A rule runs inside one instantiation of the reverse sweep: "current" is the sample being
 differentiated, "neighbour" (`ctx.nb`) the other end of a half kernel along one sampling axis.
-Rules that need no neighbour value are the AD rules (`transforms.ad.VJP_RULES`); this table
-overrides only what the prefilter changes:
+The local derivatives come from the derivative table AD uses too (`transforms.partials`);
+the rules here are Aδ's own only where the prefilter changes something:
 
 - select/H: the jump (l_n - r_n) / |g_n - g_c| where the condition flips (Eq. 2.11), routed
   through Boolean conditions to the first clause that flipped (§2.5.2.2);
 - products: the average of the co-factor at both ends when a factor is discontinuous;
 - functions of a discontinuous, axis-dependent argument: the secant slope, with the 1e-4
-  safeguard (and the discontinuous floor/fract/sign/mod get it always);
+  safeguard (and the discontinuous floor/fract/sign/mod get it always); h'(g) otherwise;
 - comparisons: pass the adjoint of g = a - b on to a and b.
+
+Linear ops, the C0 kinks min/max/abs and neighbour reads keep AD's rule (`AS_IN_AD` says why
+for each). `ADELTA_RULES` names every op: a test checks that none is missing.
 """
 
 from __future__ import annotations
@@ -18,9 +21,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from dirax.ir.node import Node
-from dirax.ir.ops import DType, Op
+from dirax.ir.ops import LEAF, DType, Op
 from dirax.transforms.ad import VJP_RULES
-from dirax.transforms.reverse import SweepContext
+from dirax.transforms.partials import derivatives
+from dirax.transforms.reverse import Rule, SweepContext
 
 SECANT_EPS = 1e-4  # below this |g_n - g_c| the secant falls back to the derivative (Table 2.2)
 TINY = 1e-8  # guarded division: a jump over a smaller |g_n - g_c| contributes nothing
@@ -224,18 +228,6 @@ def _mul(ctx: AdeltaContext, node: Node, adj: Node):
     )
 
 
-# Derivatives used when the secant is not needed or not defined (|Δg| <= 1e-4).
-DERIVATIVE = {
-    Op.SQRT: lambda ctx, g, out: ctx.div(ctx.const(0.5), out),
-    Op.EXP: lambda ctx, g, out: out,
-    Op.LOG: lambda ctx, g, out: ctx.div(ctx.const(1.0), g),
-    Op.SIN: lambda ctx, g, out: ctx.b.node(Op.COS, g),
-    Op.COS: lambda ctx, g, out: ctx.neg(ctx.b.node(Op.SIN, g)),
-    Op.TAN: lambda ctx, g, out: ctx.add(ctx.const(1.0), ctx.mul(out, out)),
-    Op.FLOOR: lambda ctx, g, out: ctx.const(0.0),
-    Op.SIGN: lambda ctx, g, out: ctx.const(0.0),
-    Op.FRACT: lambda ctx, g, out: ctx.const(1.0),
-}
 # Ops that jump themselves: they take the secant whenever their argument varies along the grid.
 SELF_JUMPING = frozenset({Op.FLOOR, Op.SIGN, Op.FRACT, Op.MOD})
 
@@ -260,7 +252,8 @@ def _needs_secant(ctx: AdeltaContext, op: Op, g: Node) -> bool:
 #        = (h(g_n) - h(g_c)) / (g_n - g_c) dg (the secant; h'(g_c) when |Δg| <= 1e-4)
 def _composition(ctx: AdeltaContext, node: Node, adj: Node):
     g = node.src[0]
-    derivative = DERIVATIVE[node.op](ctx, ctx.of(g), ctx.of(node))
+    # h'(g_c): used when the secant is not needed or not defined (|Δg| <= 1e-4)
+    (derivative,) = derivatives(ctx.b, node.op, (ctx.of(g),), ctx.of(node))
     if not _needs_secant(ctx, node.op, g):
         return (_times(ctx, adj, derivative),)
     slope = _secant_slope(ctx, ctx.of(g), ctx.nb(g), ctx.of(node), ctx.nb(node), derivative)
@@ -275,23 +268,6 @@ def _times(ctx: AdeltaContext, adj: Node, factor: Node) -> Node:
     return ctx.where(ctx.b.node(Op.EQ, adj, zero), zero, ctx.mul(adj, factor))
 
 
-def _partials(ctx: AdeltaContext, op: Op, a: Node, b: Node, out: Node) -> tuple[Node, Node]:
-    """∂op/∂a and ∂op/∂b at (a, b) for the smooth binary ops (and mod, almost everywhere)."""
-    n = ctx.b.node
-    if op is Op.DIV:
-        inv = ctx.div(ctx.const(1.0), b)
-        return inv, ctx.neg(ctx.mul(out, inv))
-    if op is Op.POW:
-        da = ctx.mul(b, n(Op.POW, a, ctx.sub(b, ctx.const(1.0))))
-        return da, ctx.mul(n(Op.LOG, a), out)
-    if op is Op.ATAN2:  # atan2(a = y, b = x)
-        r2 = ctx.add(ctx.mul(a, a), ctx.mul(b, b))
-        return ctx.div(b, r2), ctx.neg(ctx.div(a, r2))
-    if op is Op.MOD:
-        return ctx.const(1.0), ctx.neg(n(Op.FLOOR, ctx.div(a, b)))
-    raise AssertionError(op)
-
-
 # Binary f(a, b) with a discontinuous argument: the exact discrete chain rule
 #   f(a_n, b_n) - f(a_c, b_c) = [f(a_n, b_c) - f(a_c, b_c)] + [f(a_n, b_n) - f(a_n, b_c)],
 # i.e. a secant in a at b_c and a secant in b at a_n, each with the derivative as fallback.
@@ -299,7 +275,7 @@ def _binary(ctx: AdeltaContext, node: Node, adj: Node):
     a, b = node.src
     op = node.op
     a_now, b_now, out = ctx.of(a), ctx.of(b), ctx.of(node)
-    da, db = _partials(ctx, op, a_now, b_now, out)
+    da, db = derivatives(ctx.b, op, (a_now, b_now), out)
     secant_a, secant_b = _needs_secant(ctx, op, a), _needs_secant(ctx, op, b)
     if not (secant_a or secant_b):
         return (_times(ctx, adj, da), _times(ctx, adj, db))
@@ -307,15 +283,45 @@ def _binary(ctx: AdeltaContext, node: Node, adj: Node):
     mixed = ctx.b.node(op, a_nb, b_now)  # f(a_n, b_c)
     slope_a = _secant_slope(ctx, a_now, a_nb, out, mixed, da) if secant_a else da
     if secant_b:
-        db_at_a_nb = _partials(ctx, op, a_nb, b_now, mixed)[1]
+        db_at_a_nb = derivatives(ctx.b, op, (a_nb, b_now), mixed)[1]
         slope_b = _secant_slope(ctx, b_now, b_nb, mixed, ctx.nb(node), db_at_a_nb)
     else:
         slope_b = db
     return (_times(ctx, adj, slope_a), _times(ctx, adj, slope_b))
 
 
-ADELTA_RULES = {
-    **VJP_RULES,  # linear ops, min/max/abs (C0: always AD), neighbour reads
+# Ops whose Aδ rule is AD's, and why no neighbour value changes it.
+AS_IN_AD: dict[Op, str] = {
+    Op.NEG: "linear: Table 2.2's sum rule is AD's",
+    Op.ADD: "linear: Table 2.2's sum rule is AD's",
+    Op.SUB: "linear: Table 2.2's sum rule is AD's",
+    Op.MIN: "C0 kink: AD always, the text's default (spec §14 D9)",
+    Op.MAX: "C0 kink: AD always, the text's default (spec §14 D9)",
+    Op.ABS: "C0 kink: AD always, like min/max (spec §14 D8)",
+    Op.NEIGHBOR: "a read of another sample: its adjoint shifts back, as in AD",
+}
+
+ADELTA_RULES: dict[Op, Rule] = {
+    **{op: VJP_RULES[op] for op in AS_IN_AD},
+    # products: the averaged co-factor (Table 2.2)
+    Op.MUL: _mul,
+    # h(g): h'(g) from the partials table, or the secant
+    Op.SQRT: _composition,
+    Op.EXP: _composition,
+    Op.LOG: _composition,
+    Op.SIN: _composition,
+    Op.COS: _composition,
+    Op.TAN: _composition,
+    Op.ERF: _composition,
+    Op.FLOOR: _composition,
+    Op.SIGN: _composition,
+    Op.FRACT: _composition,
+    # f(a, b): the partials, or a secant in each discontinuous argument
+    Op.DIV: _binary,
+    Op.POW: _binary,
+    Op.ATAN2: _binary,
+    Op.MOD: _binary,
+    # the jumps: select, H(a - b) and the Boolean conditions between them
     Op.SELECT: _select,
     Op.GE: _greater,
     Op.GT: _greater,
@@ -326,10 +332,6 @@ ADELTA_RULES = {
     Op.AND: _routed_past,
     Op.OR: _routed_past,
     Op.NOT: _routed_past,
-    Op.MUL: _mul,
-    **{op: _composition for op in DERIVATIVE},
-    Op.DIV: _binary,
-    Op.POW: _binary,
-    Op.ATAN2: _binary,
-    Op.MOD: _binary,
 }
+# Leaves have no sources, so no rule: the sweep stops there.
+assert set(ADELTA_RULES) | LEAF == set(Op), "every op needs an Aδ rule"
