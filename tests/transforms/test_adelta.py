@@ -3,13 +3,17 @@ to AD on continuous programs (spec ch2-3 §2.11, §13 T1, T4, T5, T6)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 
 import dirax as dx
 from dirax.compile import compile_graph
+from dirax.dsl.values import unary
 from dirax.ir import verify
+from dirax.ir.ops import Op
 from dirax.transforms.adelta import AdeltaOptions, adelta_transform
 from tests.transforms.test_ad import SHAPE, make_program, recipes
 
@@ -30,6 +34,10 @@ def H(g):  # noqa: N802 - the Heaviside step of the dissertation, H(0) = 1
     return dx.select(g >= 0.0, 1.0, 0.0)
 
 
+def erf(v):  # no DSL function: erf enters programs through the smoothing transform
+    return unary(Op.ERF, v)
+
+
 def row(program, method="adelta", name="t"):
     gmap = program.gradient_map({}, name, shape=(N,), method=method, backend="numpy")
     total = program.vjp({}, np.ones(N), method=method, backend="numpy", dtype="float64")[name]
@@ -46,6 +54,9 @@ WORKED = [
     ("nested flip", lambda g, x, t: H(2.0 * H(g) - 1.5), 1.0),
     ("nested no flip", lambda g, x, t: H(2.0 * H(g) - 2.5), 0.0),
     ("(2+3H)*H", lambda g, x, t: (2.0 + 3.0 * H(g)) * H(g), 5.0),
+    # h(H(g)) jumps by h(1) - h(0): the secant, not h'(H) times the jump of H
+    ("erf(H)", lambda g, x, t: erf(H(g)), math.erf(1.0)),
+    ("erf(2H-0.5)", lambda g, x, t: erf(2.0 * H(g) - 0.5), math.erf(1.5) - math.erf(-0.5)),
 ]
 
 
