@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 import re
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -162,6 +163,33 @@ def _member(space: Space, ind: Individual) -> FrontMember:
     )
 
 
+@dataclass(frozen=True)
+class TuneOptions:
+    """Everything `tune_smoothing` takes besides the program, with its defaults (its
+    docstring says what each one does)."""
+
+    budget: float | str | None = "10m"
+    geometry: str = "plane"
+    seed: int = 2
+    population: int = 40
+    generations: int = 20
+    dorn_only: bool = False
+    out: str | Path | None = None
+    parallax: str = "none"
+    size: tuple[int, int] | None = None
+    sigma: float = 0.5
+    points: int = T.TRUTH_POINTS
+    truth_samples: int = T.TRUTH_SAMPLES
+    image_spp: int = T.IMAGE_SPP
+    dorn_share: float = 0.25
+    supersampling: tuple[int, ...] = SUPERSAMPLING_COUNTS
+    mc_samples: tuple[int, ...] = MC_SAMPLES
+    max_nodes: int = MAX_NODES
+    progress: bool = False
+    timer: Callable | None = None
+    cache_dir: str | Path | None = None
+
+
 def tune_smoothing(
     program,
     budget="10m",
@@ -196,79 +224,148 @@ def tune_smoothing(
     mc_samples: the MC counts searched (a subset of 2, 4, 8, 16, 32). max_nodes: variants whose
     smoothed graph is larger fail (compiling them would take minutes on a CPU).
     timer: replaces the measured timing (`evaluate.default_timer` signature), for tests.
-    Returns a `TuneResult`.
+    Returns a `TuneResult`. The same run with the options in one object: `run_tuning`.
     """
-    seconds_budget = parse_budget(budget)
-    prog, scene = resolve_program(program, geometry, parallax, size)
+    options = TuneOptions(
+        budget=budget,
+        geometry=geometry,
+        seed=seed,
+        population=population,
+        generations=generations,
+        dorn_only=dorn_only,
+        out=out,
+        parallax=parallax,
+        size=size,
+        sigma=sigma,
+        points=points,
+        truth_samples=truth_samples,
+        image_spp=image_spp,
+        dorn_share=dorn_share,
+        supersampling=supersampling,
+        mc_samples=mc_samples,
+        max_nodes=max_nodes,
+        progress=progress,
+        timer=timer,
+        cache_dir=cache_dir,
+    )
+    return run_tuning(program, options)
+
+
+def run_tuning(program, options: TuneOptions = TuneOptions()) -> TuneResult:
+    """`tune_smoothing(program, ...)` with its options in one object: check the request,
+    run the searches, score the supersampling baseline, write the reports."""
+    plan = _plan(program, options)
+    # only once everything is checked: bad input leaves no empty output folder behind
+    out = None if options.out is None else Path(options.out)
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+    if options.cache_dir is not None:
+        cache = Path(options.cache_dir)
+    else:
+        cache = out / "cache" if out else None
+    evaluator = Evaluator(
+        plan.program,
+        plan.space,
+        plan.size,
+        sigma=options.sigma,
+        points=options.points,
+        truth_samples=options.truth_samples,
+        cache_dir=cache,
+        timer=options.timer,
+        max_nodes=options.max_nodes,
+    )
+    search, dorn_search = _run_searches(plan, evaluator, options.progress)
+    result = _result(plan, evaluator, search, dorn_search, options)
+    if out is not None:
+        from dirax.tune.report import write_reports
+
+        result.files = write_reports(result, evaluator, out, image_spp=options.image_spp)
+    result.seconds = time.monotonic() - plan.started
+    return result
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """A checked request: the program, its search space and the configs of the searches."""
+
+    program: Program
+    scene: dict | None
+    size: tuple[int, int]
+    space: Space
+    dorn_only: bool
+    config: GAConfig
+    dorn_config: GAConfig | None  # the Dorn-only comparison; None: it does not run
+    started: float  # time.monotonic() when the run began (the reports' seconds count from it)
+
+
+def _plan(program, options: TuneOptions) -> _Plan:
+    """Check the request (TuneError before anything runs or is written) and lay out the
+    searches: ours gets 1 - dorn_share of the budget, the Dorn-only comparison the rest."""
+    seconds_budget = parse_budget(options.budget)
+    prog, scene = resolve_program(program, options.geometry, options.parallax, options.size)
     if len(prog.axes) != 2:
         raise TuneError(f"the tuner smooths images: {prog.name!r} has axes {prog.axes}")
+    dorn_share = options.dorn_share
     if not 0.0 <= dorn_share < 1.0:
         raise TuneError(f"dorn_share must be in [0, 1), got {dorn_share!r}")
     from dirax.shaders import default_size
 
     try:
-        check_sigma(sigma, len(prog.axes))
+        check_sigma(options.sigma, len(prog.axes))
     except SmoothingError as error:
         raise TuneError(f"sigma: {error}") from None
-    size = tuple(size or default_size(prog))
+    size = tuple(options.size or default_size(prog))
     started = time.monotonic()
-    rules = DORN_ONLY if dorn_only else RULES
+    rules = DORN_ONLY if options.dorn_only else RULES
     space = Space.of(prog, rules)
     ours_budget = dorn_budget = seconds_budget
-    run_dorn = not dorn_only and dorn_share > 0
+    run_dorn = not options.dorn_only and dorn_share > 0
     if seconds_budget is not None and run_dorn:
         ours_budget, dorn_budget = seconds_budget * (1 - dorn_share), seconds_budget * dorn_share
-    mc_samples = tuple(mc_samples)
+    counts = (options.population, options.generations, options.seed)
+    mc_samples = tuple(options.mc_samples)
     try:
-        config = GAConfig(population, generations, seed, ours_budget, rules, mc_samples)
+        config = GAConfig(*counts, ours_budget, rules, mc_samples)
     except ValueError as error:
         raise TuneError(str(error)) from None
-    # only once everything is checked: bad input leaves no empty output folder behind
-    out = None if out is None else Path(out)
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-    cache = Path(cache_dir) if cache_dir is not None else (out / "cache" if out else None)
-    evaluator = Evaluator(
-        prog,
-        space,
-        size,
-        sigma=sigma,
-        points=points,
-        truth_samples=truth_samples,
-        cache_dir=cache,
-        timer=timer,
-        max_nodes=max_nodes,
-    )
-    label = f"{prog.name} {'dorn-only' if dorn_only else 'ours'}"
-    search = Search(space, evaluator.score, config, progress=progress, label=label).run()
-    dorn_search = None
-    if run_dorn:
-        dorn_config = GAConfig(population, generations, seed, dorn_budget, DORN_ONLY, mc_samples)
-        dorn_space = Space(space.graph, DORN_ONLY, space.fixed)
-        dorn_search = Search(
-            dorn_space, evaluator.score, dorn_config, progress=progress, label=f"{prog.name} dorn"
-        ).run()
-    ss = evaluator.supersampling(supersampling)
+    # GAConfig checks only what `config` shares with it, so this cannot fail
+    dorn_config = GAConfig(*counts, dorn_budget, DORN_ONLY, mc_samples) if run_dorn else None
+    return _Plan(prog, scene, size, space, options.dorn_only, config, dorn_config, started)
+
+
+def _run_searches(plan: _Plan, evaluator: Evaluator, progress: bool):
+    """The search over our rules (or Dorn's only) and, unless that was it, the Dorn-only one."""
+    name = plan.program.name
+    label = f"{name} {'dorn-only' if plan.dorn_only else 'ours'}"
+    search = Search(plan.space, evaluator.score, plan.config, progress=progress, label=label).run()
+    if plan.dorn_config is None:
+        return search, None
+    dorn_space = Space(plan.space.graph, DORN_ONLY, plan.space.fixed)
+    dorn_search = Search(
+        dorn_space, evaluator.score, plan.dorn_config, progress=progress, label=f"{name} dorn"
+    ).run()
+    return search, dorn_search
+
+
+def _result(plan: _Plan, evaluator: Evaluator, search, dorn_search, options) -> TuneResult:
+    """The fronts of both searches, with the supersampling and no-AA baselines."""
+    ss = evaluator.supersampling(options.supersampling)
+    space = plan.space
     result = TuneResult(
-        prog,
-        scene,
+        plan.program,
+        plan.scene,
         space,
-        size,
-        float(sigma),
+        plan.size,
+        float(options.sigma),
         [_member(space, i) for i in search.front],
         [_member(space, i) for i in dorn_search.front] if dorn_search else [],
         ss,
         {"error_abs": evaluator.reference_error, "seconds": evaluator.reference_seconds},
         search,
         dorn_search,
-        config,
+        plan.config,
         0.0,
     )
-    if dorn_only:
+    if plan.dorn_only:
         result.dorn_front = list(result.front)
-    if out is not None:
-        from dirax.tune.report import write_reports
-
-        result.files = write_reports(result, evaluator, out, image_spp=image_spp)
-    result.seconds = time.monotonic() - started
     return result
