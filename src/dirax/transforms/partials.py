@@ -11,7 +11,9 @@ A partial is kept as a product ±factor·inner/divisor, gated by a condition, ra
 one node, so that each reader builds its best form from the same entry: AD applies it to the
 adjoint, dividing that first (adj / y: one operation, where adj·(1/y) would be two and round
 twice); Aδ needs ∂ on its own (1 / y). `inner` lets one partial reuse another:
-∂(x/y)/∂y = -(x/y)·∂(x/y)/∂x shares the reciprocal 1/y.
+∂(x/y)/∂y = -(x/y)·∂(x/y)/∂x shares the reciprocal 1/y. Gates are selects, not products
+with 0 or 1, so an infinite adjoint of the branch not taken gives 0, not NaN. With these
+forms both transforms build the graphs their own copies of the rules built before.
 
 Ops without a local partial say why in `WITHOUT_PARTIALS`; a test checks that every op is in
 exactly one of the two tables.
