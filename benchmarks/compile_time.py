@@ -99,7 +99,7 @@ def child(stage: str, n_rings: int, grid: tuple[int, int]) -> dict:
     """
     import jax.numpy as jnp
 
-    from dirax.ir.graph import Graph
+    from dirax.ir.graph import Graph, sums_of
 
     prog = many_rings(n_rings)
     values = resolve(prog.params, None, prog.name)
@@ -109,7 +109,7 @@ def child(stage: str, n_rings: int, grid: tuple[int, int]) -> dict:
 
     def make(graph):
         if stage == "ad-stacked":  # the summed outputs as fields, summed after stacking
-            assert tuple(graph.meta.get("sum_pad", (0, 0))) == (0, 0)
+            assert sums_of(graph).pad == (0, 0)
             graph = Graph(
                 graph.name,
                 graph.outputs,

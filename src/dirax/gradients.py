@@ -157,7 +157,7 @@ def gradient_map(program, params, name, shape, method="adelta", backend="jax", s
     if method not in TRANSFORM_METHODS:
         raise GradientError(f"gradient_map supports {', '.join(TRANSFORM_METHODS)} and fd")
     graph = compile_graph(program, method)
-    wanted = [i for i, n in enumerate(graph.output_names) if n.startswith(f"grad:{name}:")]
+    wanted = graph.record.gradient.outputs_of(name)
     fields_graph = field_outputs(graph, wanted)
     module = get_backend(backend)
     out = np.zeros((*grid_array, channels, spec.size))

@@ -21,7 +21,7 @@ from dirax.ir.regions import march_loops
 def invalid_pixels(program, width: int, height: int, params=None) -> np.ndarray:
     """An (H, W) bool image: True where one of the program's ray-marching loops was invalid."""
     graph = program.graph
-    loops = march_loops(graph.meta)
+    loops = march_loops(graph)
     if not loops:
         return np.zeros((height, width), dtype=bool)
     probe = Graph(
@@ -35,7 +35,7 @@ def invalid_pixels(program, width: int, height: int, params=None) -> np.ndarray:
 def loop_params(graph: Graph) -> frozenset[str]:
     """Names of the parameters that some ray-marching loop of `graph` depends on: those that
     move its surface (the SDF at the final position) or its rays."""
-    loops = march_loops(graph.meta)
+    loops = march_loops(graph)
     if not loops:
         return frozenset()
     roots = tuple(n for loop in loops for n in (loop.f0, loop.t))

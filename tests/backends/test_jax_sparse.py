@@ -3,6 +3,8 @@ sums as the dense lowering and the NumPy reference, under jit, vmap and random v
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -49,10 +51,9 @@ def sparse(graph: Graph):
 
 def dense(graph: Graph) -> Graph:
     """The same graph without its flip-free record: the dense tiled lowering."""
-    meta = {k: v for k, v in graph.meta.items() if k != "flip_free"}
-    return Graph(
-        graph.name, graph.outputs, graph.axes, graph.params, graph.output_names, graph.inputs, meta
-    )
+    record = replace(graph.record, flip_free=None)
+    names = graph.output_names
+    return Graph(graph.name, graph.outputs, graph.axes, graph.params, names, graph.inputs, record)
 
 
 def moved(**changes):

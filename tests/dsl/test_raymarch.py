@@ -76,7 +76,7 @@ def test_label_shares_the_sdf_branching():
 
 def test_the_loop_is_recorded_unless_unrolled():
     graph = sphere.graph
-    (loop,) = march_loops(graph.meta)
+    (loop,) = march_loops(graph)
     assert len(loop.fx0) == 2 and len(loop.outputs) == 5  # t, hit, three normal components
 
     @dx.program(params={"r": dx.param(0.7)})
@@ -85,7 +85,7 @@ def test_the_loop_is_recorded_unless_unrolled():
         h = dx.raymarch(lambda q: dx.length(q) - p.r, o, d, steps=8, gradient="unrolled")
         return dx.select(h.hit, 1.0, 0.0)
 
-    assert march_loops(unrolled.graph.meta) == ()
+    assert march_loops(unrolled.graph) == ()
 
 
 def test_graph_grows_linearly_with_the_step_count():
@@ -108,12 +108,12 @@ def test_smoothing_drops_the_loop_records_and_smooths_the_unrolled_loop():
 
     from dirax.compile import compile_graph
 
-    assert march_loops(compile_graph(sphere).meta)
+    assert march_loops(compile_graph(sphere))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # comparisons without a rule fall back to MC
         aa = dx.smooth(sphere, rule="none")
         graph = aa.graph()
         img = aa.render(W, W, backend="numpy")
-    assert not march_loops(graph.meta) and "raymarch_outputs" not in graph.meta
+    assert not march_loops(graph) and graph.record.smoothed
     hit = sphere.render(W, W, backend="numpy")[..., 0]
     assert np.isfinite(img).all() and np.mean(np.abs(img[..., 0] - hit) > 0.5) < 0.02

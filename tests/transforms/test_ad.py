@@ -178,4 +178,5 @@ def test_ad_graph_is_verified_and_records_its_roles():
     assert verify(graph) is graph
     assert graph.inputs == ("cot:0",)
     assert graph.output_names == ("grad:c:0", "grad:r:0", "grad:k:0")
-    assert graph.meta["sum_outputs"] == (0, 1, 2)
+    assert graph.record.sums.outputs == (0, 1, 2)
+    assert graph.record.gradient.wrt == (("c", 0), ("r", 0), ("k", 0))

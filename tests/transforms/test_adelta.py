@@ -202,7 +202,7 @@ def test_adelta_graph_is_verified_and_non_dirac_params_are_plain_ad():
 
     graph = compile_graph(circle, "adelta")
     assert verify(graph) is graph
-    assert set(graph.meta["dirac"]) == {("cx", 0), ("cy", 0), ("r", 0)}
+    assert set(graph.record.gradient.dirac) == {("cx", 0), ("cy", 0), ("r", 0)}
     cot = np.random.default_rng(0).normal(size=(32, 32, 3))
     params = {"cx": 16.2, "cy": 15.7, "r": 9.3}
     ours = circle.vjp(params, cot, method="adelta", backend="numpy")

@@ -123,7 +123,7 @@ def test_a_copied_graph_does_not_use_the_record():
     assert flip_free_of(plain) is not None
     assert flip_free_of(field_outputs(plain)) is None  # a gradient map: no summed outputs
     with_choice = adelta_transform(graph, AdeltaOptions(emit_axis_choice=True))
-    assert "flip_free" in with_choice.meta and flip_free_of(with_choice) is None
+    assert flip_free_of(with_choice) is None  # the twin has no axis_choice output
 
 
 def test_the_biased_product_rule_keeps_the_record_where_it_reads_no_neighbour():

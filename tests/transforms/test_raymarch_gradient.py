@@ -222,13 +222,11 @@ def test_unrolled_loop_differentiated_by_the_general_rules_is_an_option():
     assert grown < 0.2 * grown_u  # only the forward iterations are added
 
 
-def test_passes_that_copy_a_graph_carry_its_loop_record_or_fail_loudly():
-    """with_axis_offsets (used by the §2.9 metric) moves the record along with the copy, so Aδ
-    of the copy is the loop rule again; a copy that keeps a stale record is an IR error."""
+def test_passes_that_copy_a_graph_carry_its_loop_record():
+    """with_axis_offsets (used by the §2.9 metric) rebuilds the record with the copy, so Aδ of
+    the copy is the loop rule again, and the copy's record names the copy's own nodes."""
     from dirax.backends import numpy_ref
-    from dirax.errors import IRVerificationError
-    from dirax.ir import Graph, GraphBuilder
-    from dirax.ir.graph import copy_into
+    from dirax.ir.regions import march_loops
     from dirax.transforms.adelta import adelta_transform
     from dirax.transforms.offset import with_axis_offsets
 
@@ -242,12 +240,10 @@ def test_passes_that_copy_a_graph_carry_its_loop_record_or_fail_loudly():
     ).sums
     assert np.allclose(plain, moved[: len(plain)], rtol=1e-6)  # then the offset components
 
-    b = GraphBuilder()
-    new = copy_into(b, program.graph)
-    g = program.graph
-    stale = Graph("stale", tuple(new[o.id] for o in g.outputs), g.axes, g.params, meta=g.meta)
-    with pytest.raises(IRVerificationError, match="copy_loops"):
-        adelta_transform(stale)
+    (loop,), (old,) = march_loops(shifted), march_loops(program.graph)
+    own = {n.id: n for n in shifted.nodes}
+    assert all(own.get(u.id) is u for u in loop.outputs)
+    assert not any(u is v for u, v in zip(loop.nodes(), old.nodes(), strict=True))
 
 
 # --- edges that are not there: misses, constant loop outputs ------------------------------------

@@ -164,7 +164,8 @@ def uniform_values(graph: Graph, values: dict[str, np.ndarray]) -> dict[str, obj
 
 def _channels(graph: Graph) -> int:
     n = len(graph.outputs)
-    return graph.meta.get("channels", n if n > 1 else 0)
+    traced = graph.record.traced
+    return traced.channels if traced is not None else (n if n > 1 else 0)
 
 
 def _color(body: Body, channels: int) -> str:

@@ -31,7 +31,7 @@ from dirax.backends.grid import Grid, plan_tile_shape
 from dirax.backends.numpy_ref import Evaluation, output_roles, warn_if_nonfinite
 from dirax.errors import check_seed
 from dirax.ir.flip_free import flip_free_of
-from dirax.ir.graph import Graph
+from dirax.ir.graph import Graph, sums_of
 from dirax.ir.ops import LEAF, DType, Op
 from dirax.ir.semantics import hash_uniform, pointwise_table
 
@@ -54,7 +54,7 @@ def auto_tile_samples(graph: Graph) -> int:
     graphs with many summed outputs."""
     if len(graph.nodes) >= LARGE_GRAPH_NODES:
         return LARGE_GRAPH_TILE_SAMPLES
-    if len(graph.meta.get("sum_outputs", ())) >= MANY_SUMS:
+    if len(sums_of(graph).outputs) >= MANY_SUMS:
         return MANY_SUMS_TILE_SAMPLES
     return DEFAULT_TILE_SAMPLES
 
@@ -190,7 +190,7 @@ def lower(graph: Graph, shape: tuple[int, ...], tile_samples: int | None = None)
     `params` maps each parameter name to an array of its components, `inputs` each INPUT name
     to a field over the grid (array layout), `seed` is the RANDOM seed. `fields` is one array
     (field outputs, *grid array shape) and `sums` one vector (the summed outputs, added up over
-    the grid padded by graph.meta["sum_pad"]); either is None when the graph has none.
+    the grid padded by graph.record.sums.pad); either is None when the graph has none.
 
     A summed Aδ graph with a flip-free record gets the sparse lowering (`jax_sparse`); every
     other graph, and the parts of the sparse one, the dense tiled lowering (`lower_dense`).

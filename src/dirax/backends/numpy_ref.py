@@ -13,7 +13,7 @@ import numpy as np
 from dirax.analysis import stencil_radius
 from dirax.backends.grid import Grid, crop, plan_tile_shape, tiles, window
 from dirax.errors import NonFiniteError, warn_user
-from dirax.ir.graph import Graph
+from dirax.ir.graph import Graph, sums_of
 from dirax.ir.node import Node
 from dirax.ir.ops import DType, Op
 from dirax.ir.semantics import SEMANTICS, hash_uniform
@@ -140,9 +140,10 @@ class Evaluation:
 
 def output_roles(graph: Graph) -> tuple[list[int], list[int], tuple[int, ...]]:
     """Indices of field outputs, of summed outputs, and the padding of the summed region."""
-    summed = list(graph.meta.get("sum_outputs", ()))
+    sums = sums_of(graph)
+    summed = list(sums.outputs)
     fields = [i for i in range(len(graph.outputs)) if i not in summed]
-    pad = tuple(graph.meta.get("sum_pad", (0,) * len(graph.axes)))
+    pad = sums.pad
     return fields, summed, pad
 
 
@@ -158,8 +159,8 @@ def evaluate(
 ) -> Evaluation:
     """Evaluate `graph` over a grid of `shape` samples (axis order), tile by tile.
 
-    Summed outputs (graph.meta["sum_outputs"]) are added up over the grid padded by
-    graph.meta["sum_pad"]; the others come back as arrays of the grid's array shape.
+    Summed outputs (graph.record.sums.outputs) are added up over the grid padded by
+    graph.record.sums.pad; the others come back as arrays of the grid's array shape.
     """
     grid = Grid(tuple(shape))
     field_ids, sum_ids, pad = output_roles(graph)

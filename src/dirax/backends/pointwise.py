@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 
-from dirax.ir.graph import Graph
+from dirax.ir.graph import Graph, GraphRecord
 from dirax.ir.node import GraphBuilder, Node
 from dirax.ir.ops import LEAF, Op
 
@@ -55,7 +55,7 @@ def pointwise_graph(graph: Graph) -> Graph:
         graph.params,
         graph.output_names,
         inputs=graph.inputs,
-        meta={k: v for k, v in graph.meta.items() if k in ("sum_outputs", "sum_pad")},
+        record=GraphRecord(sums=graph.record.sums),
     )
 
 

@@ -18,7 +18,7 @@ from dirax.dsl.params import Param
 from dirax.dsl.trace import Trace
 from dirax.dsl.values import Expr, Vec, as_node, is_number
 from dirax.errors import DiraxError, ParamError, TraceError
-from dirax.ir.graph import Graph, ParamSpec
+from dirax.ir.graph import Graph, GraphRecord, ParamSpec, Traced
 from dirax.ir.node import GraphBuilder
 from dirax.ir.ops import Op
 from dirax.ir.verify import verify
@@ -80,12 +80,12 @@ class ProgramDef:
 
         Removed components are listed too: their names are recorded even though their nodes
         are not in the graph."""
-        return self.graph.meta["components"]
+        return self.graph.record.traced.components
 
     @cached_property
     def output_size(self) -> int:
         """0 for a scalar program, else the number of channels of its vector output."""
-        return self.graph.meta["channels"]
+        return self.graph.record.traced.channels
 
     @cached_property
     def graph(self) -> Graph:
@@ -125,11 +125,11 @@ class ProgramDef:
                 f"remove; its components are: {known}"
             )
         names = ("value",) if channels == 0 else tuple(f"channel{i}" for i in range(channels))
-        meta = {"channels": channels, "components": tuple(trace.components)}
-        if trace.loops:  # the records, and the outputs they belong to (ir.regions)
-            meta["raymarch"] = tuple(trace.loops)
-            meta["raymarch_outputs"] = outputs
-        graph = Graph(self.name, outputs, self.axes, self.params, names, meta=meta)
+        record = GraphRecord(
+            traced=Traced(channels, tuple(trace.components)),
+            loops=tuple(trace.loops),  # ray-marching loops over these nodes (ir.regions)
+        )
+        graph = Graph(self.name, outputs, self.axes, self.params, names, record=record)
         return verify(graph)
 
     def _user_failure(self, error: Exception) -> TraceError:

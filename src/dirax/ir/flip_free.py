@@ -1,6 +1,6 @@
 """A gradient graph's flip-free twin: a cheaper graph with the same values wherever no jump is
-sampled. A record in `graph.meta["flip_free"]`, written by the Aδ transform, read by the JAX
-backend (`backends.jax_sparse`).
+sampled. A record in `graph.record.flip_free`, given to the Aδ graph when the Aδ transform
+builds it, read by the JAX backend (`backends.jax_sparse`).
 
 The Aδ graph (ch. 2) differs from plain AD only through its jump terms, and every jump term is
 gated by a select condition that flips between a sample and a neighbour of its kernels. When no
@@ -25,30 +25,24 @@ definition): the record changes speed, and sums only by float rounding.
 A program that reads neighbours itself (NEIGHBOR in its own graph) gets no record: the AD rule
 of NEIGHBOR moves an adjoint to another sample, which need not be flagged.
 
-A pass that copies a graph keeps its meta but makes new output nodes; `flip_free_of` refuses a
-record whose `owner` is not the graph's own outputs, so a stale record is never used.
+The record describes the sums of exactly the graph it was built with: a pass that derives a
+graph from an Aδ graph (a gradient map, an extra output) builds the new graph without it.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from dirax.ir.node import Node
+from dirax.ir.graph import Graph
 
 
 @dataclass(frozen=True, eq=False)
 class FlipFree:
     """See the module docstring; `masked` has the graph's parameters and inputs."""
 
-    owner: tuple[Node, ...]  # the outputs of the graph the record was made for
-    masked: object  # Graph: n summed AD densities (zero where flagged), then the flag field
+    masked: Graph  # n summed AD densities (zero where flagged), then the flag field
 
 
-def flip_free_of(graph) -> FlipFree | None:
-    """The graph's flip-free record, if it was made for this graph."""
-    record = graph.meta.get("flip_free")
-    if record is None or len(record.owner) != len(graph.outputs):
-        return None
-    if not all(a is b for a, b in zip(record.owner, graph.outputs, strict=True)):
-        return None
-    return record
+def flip_free_of(graph: Graph) -> FlipFree | None:
+    """The graph's flip-free record, if it has one."""
+    return graph.record.flip_free

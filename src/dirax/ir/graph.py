@@ -1,17 +1,26 @@
-"""A graph: output nodes plus what a backend needs to evaluate them (axes, parameters, inputs).
+"""A graph: output nodes plus what a backend needs to evaluate them (axes, parameters, inputs),
+and the typed record of what the pass that built it knows about them (`GraphRecord`).
 
-Graphs are immutable. Passes read them through `topo_order()` (iterative and DAG-aware: a shared
-node appears once) and build a new graph with a fresh `GraphBuilder`.
+Graphs and their records are immutable. Passes read graphs through `topo_order()` (iterative
+and DAG-aware: a shared node appears once) and build a new graph with a fresh `GraphBuilder`,
+giving it its record when it is built: a pass chooses, field by field, what of its input's
+record is still true of its output (a record that names nodes must be rebuilt with them, e.g.
+`ir.regions.copy_loops`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING, NamedTuple
 
 from dirax.ir.node import GraphBuilder, Node
 from dirax.ir.ops import Op
+
+if TYPE_CHECKING:  # the record types that name nodes live beside the passes that read them
+    from dirax.ir.flip_free import FlipFree
+    from dirax.ir.regions import MarchLoop
 
 
 @dataclass(frozen=True)
@@ -30,12 +39,62 @@ class ParamSpec:
         return (self.size,) if self.is_vector else ()
 
 
+class ParamComponent(NamedTuple):
+    """One float component of a declared parameter: `param`[`index`] (equal to the plain tuple
+    (param, index) the gradient sweeps key their adjoints by)."""
+
+    param: str
+    index: int
+
+
+@dataclass(frozen=True)
+class Traced:
+    """What tracing a program recorded besides its nodes (set by `dsl.program`)."""
+
+    channels: int  # 0: one scalar output; else the number of channels of its vector output
+    components: tuple[str, ...]  # removable components (dx.eliminate_if_unused), trace order
+
+
+@dataclass(frozen=True)
+class Sums:
+    """Outputs a backend adds up over the grid instead of returning per sample: a gradient's
+    adjoint densities, whose sum is the vector-Jacobian product (`transforms.reverse`)."""
+
+    outputs: tuple[int, ...]  # indices into graph.outputs
+    pad: tuple[int, ...]  # per axis: samples the summed region extends past each grid edge
+
+
+@dataclass(frozen=True)
+class Gradient:
+    """What a gradient transform's outputs are, as data (the output names are only labels)."""
+
+    wrt: tuple[ParamComponent | None, ...]  # per output: its parameter component, or None
+    dirac: tuple[ParamComponent, ...] = ()  # Aδ: the components some discontinuity moves
+
+    def outputs_of(self, param: str) -> list[int]:
+        """Indices of the outputs that are adjoints of a component of `param`."""
+        return [i for i, c in enumerate(self.wrt) if c is not None and c.param == param]
+
+
+@dataclass(frozen=True)
+class GraphRecord:
+    """Everything a graph says about itself beyond its nodes; each field is None / empty when
+    it does not apply. Built with the graph and never changed (a pass builds a new one)."""
+
+    traced: Traced | None = None  # a traced program and the passes that keep its outputs
+    loops: tuple[MarchLoop, ...] = ()  # ray-marching loops (ir.regions), nodes of this graph
+    sums: Sums | None = None  # outputs summed over the grid
+    gradient: Gradient | None = None  # a gradient transform's outputs
+    flip_free: FlipFree | None = None  # an Aδ graph's cheap twin (ir.flip_free)
+    smoothed: bool = False  # built by the smoothing transform
+
+
 @dataclass(frozen=True, eq=False)
 class Graph:
     """Output fields of a program over the sampling axes.
 
     `outputs[i]` is named `output_names[i]`; a transform's extra leaves are named in `inputs`
-    (INPUT nodes such as cotangents) and all parameters in `params`.
+    (INPUT nodes such as cotangents) and all parameters in `params`; `record` holds the rest.
     """
 
     name: str
@@ -44,13 +103,16 @@ class Graph:
     params: tuple[ParamSpec, ...]
     output_names: tuple[str, ...] = ()
     inputs: tuple[str, ...] = ()
-    meta: dict = field(default_factory=dict)
+    record: GraphRecord = GraphRecord()
 
     def __post_init__(self):
         if not self.output_names:
             object.__setattr__(
                 self, "output_names", tuple(f"out{i}" for i in range(len(self.outputs)))
             )
+        gradient = self.record.gradient
+        if gradient is not None and len(gradient.wrt) != len(self.outputs):
+            raise ValueError(f"graph {self.name!r}: Gradient.wrt must name every output")
 
     @cached_property
     def nodes(self) -> tuple[Node, ...]:
@@ -65,6 +127,11 @@ class Graph:
 
     def count(self, op: Op) -> int:
         return sum(1 for n in self.nodes if n.op is op)
+
+
+def sums_of(graph: Graph) -> Sums:
+    """The graph's summed outputs and their padding (none, unpadded, for most graphs)."""
+    return graph.record.sums or Sums((), (0,) * len(graph.axes))
 
 
 def topo_order(roots: tuple[Node, ...] | list[Node]) -> tuple[Node, ...]:

@@ -3,15 +3,15 @@
 The IR has no loop op. A ray-marching loop (`dx.raymarch`, dissertation §3.1) is traced as
 ordinary nodes: the sphere-tracing iterations unrolled, then the signed distance function (SDF)
 traced once more at the final position. What makes it a loop for the transforms is a
-`MarchLoop` record in `graph.meta["raymarch"]`, which names the nodes the implicit-function-
+`MarchLoop` record in `graph.record.loops`, which names the nodes the implicit-function-
 theorem rule needs. A transform that knows the record (ad, adelta) does not differentiate the
 iterations: it cuts the adjoint at the loop's outputs and applies Eqs. 3.6 / 3.10 instead. A
 transform that does not know it (smooth, or Aδ with gradient="unrolled", which writes no record)
 sees plain nodes and differentiates the unrolled loop like any other program.
 
-`graph.meta["raymarch_outputs"]` holds the outputs the records were traced with: a pass that
-copies a graph must move the records with `copy_loops`, and a transform refuses records whose
-outputs are not the graph's own (`records_belong_to`), rather than mixing two graphs' nodes.
+The records are given to a graph when it is built, and name that graph's nodes: a pass that
+copies a graph into a new builder rebuilds them with `copy_loops`; one whose output is not a
+copy of the graph drops them (`without_loops`).
 
 Contract of a record (every field is a node of the program's builder; "at p" means evaluated at
 the final position p = o + t d with t held fixed, i.e. with `t` as a constant):
@@ -35,7 +35,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
 
-from dirax.ir.node import Node
+from dirax.ir.graph import Graph, GraphRecord, copy_node, topo_order
+from dirax.ir.node import GraphBuilder, Node
 
 
 @dataclass(frozen=True, eq=False)
@@ -75,39 +76,27 @@ class MarchLoop:
         return replace(self, **changes)
 
 
-def records_belong_to(graph) -> bool:
-    """Whether `graph.meta`'s loop records were made for this graph: the meta names the outputs
-    they were traced with (`raymarch_outputs`), and those are the graph's own nodes."""
-    owner = graph.meta.get("raymarch_outputs")
-    if owner is None or len(owner) != len(graph.outputs):
-        return False
-    return all(a is b for a, b in zip(owner, graph.outputs, strict=True))
+def march_loops(graph: Graph) -> tuple[MarchLoop, ...]:
+    """The ray-marching loops recorded for `graph` (none for most programs)."""
+    return graph.record.loops
 
 
-def march_loops(meta: dict) -> tuple[MarchLoop, ...]:
-    """The ray-marching loops recorded in a graph's meta (none for most programs)."""
-    return tuple(meta.get("raymarch", ()))
-
-
-def without_loops(meta: dict) -> dict:
-    """`meta` without loop records: for a pass whose output is not a copy of the graph (a
+def without_loops(record: GraphRecord) -> GraphRecord:
+    """`record` without loop records: for a pass whose output is not a copy of the graph (a
     smoothed graph's nodes are statistics, not the loop's values), so no record can follow."""
-    return {k: v for k, v in meta.items() if k not in ("raymarch", "raymarch_outputs")}
+    return replace(record, loops=())
 
 
-def copy_loops(builder, graph, new: dict[int, Node], leaf=None) -> dict:
-    """`graph.meta` with its loop records rebuilt in `builder`, for a pass that copied `graph`
+def copy_loops(builder: GraphBuilder, graph: Graph, new: dict[int, Node], leaf=None) -> GraphRecord:
+    """`graph.record` with its loop records rebuilt in `builder`, for a pass that copied `graph`
     with `copy_into(builder, graph, leaf)` into `new` (old node id -> new node; extended in
     place with the record's nodes that are not in the graph). A pass that copies a graph and
-    keeps its meta must call this, or the records would name nodes of the old graph."""
-    from dirax.ir.graph import copy_node, topo_order
-
-    loops = march_loops(graph.meta)
+    keeps its record must call this, or the records would name nodes of the old graph."""
+    loops = march_loops(graph)
     if not loops:
-        return dict(graph.meta)
+        return graph.record
     for node in topo_order([n for loop in loops for n in loop.nodes()]):
         if node.id not in new:
             new[node.id] = copy_node(builder, node, new, leaf)
-    outputs = tuple(new[o.id] for o in graph.outputs)
     records = tuple(loop.mapped(lambda n: new[n.id]) for loop in loops)
-    return {**graph.meta, "raymarch": records, "raymarch_outputs": outputs}
+    return replace(graph.record, loops=records)

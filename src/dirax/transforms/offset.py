@@ -31,7 +31,7 @@ def with_axis_offsets(graph: Graph) -> Graph:
         return b.node(Op.ADD, b.leaf(Op.AXIS, node.arg), shift)
 
     new = copy_into(b, graph, shifted)
-    meta = copy_loops(b, graph, new, shifted)  # ray-marching loop records follow the copy
+    record = copy_loops(b, graph, new, shifted)  # ray-marching loop records follow the copy
     return verify(
         Graph(
             f"{graph.name}.offset",
@@ -40,6 +40,6 @@ def with_axis_offsets(graph: Graph) -> Graph:
             (*graph.params, spec),
             graph.output_names,
             inputs=graph.inputs,
-            meta=meta,
+            record=record,
         )
     )

@@ -23,11 +23,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from dirax.errors import IRVerificationError
 from dirax.ir.graph import Graph
 from dirax.ir.node import GraphBuilder, Node
 from dirax.ir.ops import Op
-from dirax.ir.regions import MarchLoop, march_loops, records_belong_to
+from dirax.ir.regions import MarchLoop, march_loops
 from dirax.transforms.reverse import Rule, SweepContext, sweep
 
 TINY = 1e-8  # |df/dt| below this: the ray runs along the surface, no finite dt/dtheta
@@ -60,17 +59,10 @@ def cutting(rules: dict[Op, Rule], state: LoopCut) -> dict[Op, Rule]:
 
 def live_loops(graph: Graph) -> tuple[MarchLoop, ...]:
     """The loop records of `graph` that its outputs read. A record none of whose outputs is in
-    the graph does not matter (the program ignores that loop); a record whose nodes are not the
-    graph's own (a pass copied the graph but not the record: `ir.regions.copy_loops`) is an
-    error rather than a silent mix of two graphs' nodes."""
-    loops = march_loops(graph.meta)
+    the graph does not matter (the program ignores that loop)."""
+    loops = march_loops(graph)
     if not loops:
         return ()
-    if not records_belong_to(graph):
-        raise IRVerificationError(
-            f"graph {graph.name!r} carries ray-marching loop records of another graph: a pass "
-            "copied the graph and its meta without ir.regions.copy_loops"
-        )
     present = {n.id: n for n in graph.nodes}
     return tuple(loop for loop in loops if any(present.get(u.id) is u for u in loop.outputs))
 
@@ -81,7 +73,8 @@ def with_loop_nodes(graph: Graph, loops: tuple[MarchLoop, ...]) -> Graph:
     if not loops:
         return graph
     extra = tuple(n for loop in loops for n in loop.nodes())
-    return Graph(graph.name, (*graph.outputs, *extra), graph.axes, graph.params, meta=graph.meta)
+    roots = (*graph.outputs, *extra)
+    return Graph(graph.name, roots, graph.axes, graph.params, record=graph.record)
 
 
 def output_ids(loops: tuple[MarchLoop, ...]) -> frozenset[int]:

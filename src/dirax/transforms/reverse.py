@@ -8,17 +8,20 @@ clause that flipped.
 
 `gradient_graph` wraps one sweep into a graph whose outputs are the per-sample adjoint
 densities of every parameter component, seeded by one cotangent INPUT per output. Backends sum
-those densities over the grid (graph.meta["sum_outputs"]), so one evaluation gives the whole
-vector-Jacobian product: cost O(1) in the number of parameters.
+those densities over the grid (`graph.record.sums`), so one evaluation gives the whole
+vector-Jacobian product: cost O(1) in the number of parameters. Which parameter component
+each output is the adjoint of is data too (`graph.record.gradient.wrt`); the output names
+"grad:<name>:<i>" are labels for people.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from dirax.analysis import Dependence, analyze, stencil_radius
-from dirax.ir.graph import Graph, copy_into
+from dirax.ir.flip_free import FlipFree
+from dirax.ir.graph import Gradient, Graph, GraphRecord, ParamComponent, Sums, copy_into
 from dirax.ir.node import GraphBuilder, Node
 from dirax.ir.ops import Op
 
@@ -109,25 +112,36 @@ def cotangent_seeds(b: GraphBuilder, graph: Graph, dep: Dependence):
     return names, seeds
 
 
-def param_components(graph: Graph) -> list[tuple[str, int]]:
-    return [(spec.name, i) for spec in graph.params for i in range(spec.size)]
+def param_components(graph: Graph) -> list[ParamComponent]:
+    return [ParamComponent(spec.name, i) for spec in graph.params for i in range(spec.size)]
+
+
+def gradient_label(component: ParamComponent) -> str:
+    """The output name of the adjoint of `component` (a label; code reads `Gradient.wrt`)."""
+    return f"grad:{component.param}:{component.index}"
 
 
 def summed_graph(
-    graph: Graph, name: str, b: GraphBuilder, grads: dict[tuple[str, int], Node], inputs, pad
+    graph: Graph,
+    name: str,
+    b: GraphBuilder,
+    grads: dict[tuple[str, int], Node],
+    inputs,
+    pad,
+    dirac: tuple[ParamComponent, ...] = (),
+    flip_free: FlipFree | None = None,
 ) -> Graph:
-    """A graph whose outputs "grad:<name>:<i>" are adjoint densities the backend sums."""
+    """A graph whose outputs, one per parameter component ("grad:<name>:<i>"), are adjoint
+    densities the backend sums; `dirac` and `flip_free` as for `Gradient` and `GraphRecord`."""
     comps = param_components(graph)
     outputs = tuple(grads.get(c) or b.const(0.0) for c in comps)
-    return Graph(
-        name,
-        outputs,
-        graph.axes,
-        graph.params,
-        tuple(f"grad:{n}:{i}" for n, i in comps),
-        inputs=inputs,
-        meta={"sum_outputs": tuple(range(len(outputs))), "sum_pad": pad, "forward": graph},
+    record = GraphRecord(
+        sums=Sums(tuple(range(len(outputs))), tuple(pad)),
+        gradient=Gradient(tuple(comps), tuple(ParamComponent(*c) for c in dirac)),
+        flip_free=flip_free,
     )
+    labels = tuple(gradient_label(c) for c in comps)
+    return Graph(name, outputs, graph.axes, graph.params, labels, inputs=inputs, record=record)
 
 
 def gradient_graph(
@@ -146,6 +160,9 @@ def field_outputs(graph: Graph, indices: list[int] | None = None) -> Graph:
     """The same gradient graph with the chosen outputs returned per sample instead of summed
     (a gradient *map*); `indices` None keeps every output."""
     keep = list(range(len(graph.outputs))) if indices is None else list(indices)
+    gradient = graph.record.gradient
+    if gradient is not None:
+        gradient = replace(gradient, wrt=tuple(gradient.wrt[i] for i in keep))
     return Graph(
         f"{graph.name}.fields",
         tuple(graph.outputs[i] for i in keep),
@@ -154,7 +171,5 @@ def field_outputs(graph: Graph, indices: list[int] | None = None) -> Graph:
         tuple(graph.output_names[i] for i in keep),
         inputs=graph.inputs,
         # the flip-free record (ir.flip_free) describes the sums, not the densities
-        meta={
-            k: v for k, v in graph.meta.items() if k not in ("sum_outputs", "sum_pad", "flip_free")
-        },
+        record=replace(graph.record, sums=None, gradient=gradient, flip_free=None),
     )

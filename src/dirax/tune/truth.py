@@ -67,7 +67,7 @@ def point_graph(graph: Graph, time_param: str | None) -> Graph:
             graph.params,
             graph.output_names,
             inputs=tuple(graph.inputs) + tuple(names),
-            meta=without_loops(graph.meta),  # scored forward only: no loop gradients
+            record=without_loops(graph.record),  # scored forward only: no loop gradients
         )
     )
 

@@ -157,7 +157,7 @@ def test_not_a_program():
 
 def test_registered_in_the_compile_path():
     graph = compile_graph(mixed, "smooth")
-    assert graph.name == "mixed.smooth" and graph.meta["smoothed"]
+    assert graph.name == "mixed.smooth" and graph.record.smoothed
 
 
 # --- the olympic rings against a 16 x 16 supersampled ground truth -------------------------------

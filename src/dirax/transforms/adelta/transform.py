@@ -14,8 +14,9 @@ forward values are shared, neighbours are NEIGHBOR reads of them). Per instantia
 Parameters that no discontinuity depends on (non-Dirac) get plain AD, in the same graph.
 
 Where no routed condition flips along any half kernel, the result is the plain AD density
-(when no other rule read a neighbour); the graph records that in `meta["flip_free"]`
-(`ir.flip_free`), so the JAX backend evaluates the full graph only at the samples near edges.
+(when no other rule read a neighbour); the graph is then built with that twin in
+`record.flip_free` (`ir.flip_free`), so the JAX backend evaluates the full graph only at the
+samples near edges.
 
 Ray-marching loops (`MarchLoop` records, ir.regions) are not differentiated through their
 iterations: every sweep cuts at the loop outputs, AD runs at the last iterate, and the geometry
@@ -24,11 +25,11 @@ discontinuities get the implicit-function-theorem rule of `adelta.raymarch` (Eqs
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from dirax.analysis import analyze, dirac_params, stencil_radius
 from dirax.ir.flip_free import FlipFree
-from dirax.ir.graph import Graph, copy_into
+from dirax.ir.graph import Gradient, Graph, GraphRecord, Sums, copy_into
 from dirax.ir.node import GraphBuilder, Node
 from dirax.ir.ops import Op
 from dirax.ir.verify import verify
@@ -56,6 +57,7 @@ from dirax.transforms.raymarch import (
 from dirax.transforms.reverse import (
     SweepContext,
     cotangent_seeds,
+    gradient_label,
     param_components,
     summed_graph,
     sweep,
@@ -118,19 +120,13 @@ def adelta_transform(graph: Graph, options: AdeltaOptions = AdeltaOptions()) -> 
     else:
         chosen = b.const(float(axes[0]) if axes else 0.0)
     grads = mask_invalid(b, new, loops, grads, len(graph.axes), INVALID_RADIUS)
-    out = summed_graph(graph, f"{graph.name}.adelta", b, grads, names, stencil_radius(graph))
-    out.meta["dirac"] = tuple(dirac)
-    # a program that reads neighbours itself moves adjoints between samples (the NEIGHBOR
-    # rule), so a jump weight could land on an unflagged sample: no record for it
-    own_stencil = any(stencil_radius(graph))
-    if (
-        contexts
-        and not loops
-        and not own_stencil
-        and not any(c.neighbour_rule_used for c in contexts)
-    ):
-        out.meta["flip_free"] = _flip_free(graph, b, ad_grads, names, out, contexts)
-    if options.emit_axis_choice:  # a field output, not summed
+    name, pad = f"{graph.name}.adelta", stencil_radius(graph)
+    flip_free = None
+    if not options.emit_axis_choice and _twin_is_exact(graph, loops, contexts):
+        flip_free = _flip_free(graph, b, ad_grads, names, name, pad, contexts)
+    out = summed_graph(graph, name, b, grads, names, pad, tuple(dirac), flip_free)
+    if options.emit_axis_choice:  # a field output, not summed, and no parameter's adjoint
+        gradient = out.record.gradient
         out = Graph(
             out.name,
             (*out.outputs, chosen),
@@ -138,31 +134,48 @@ def adelta_transform(graph: Graph, options: AdeltaOptions = AdeltaOptions()) -> 
             out.params,
             (*out.output_names, "axis_choice"),
             inputs=out.inputs,
-            meta=out.meta,
+            record=replace(out.record, gradient=replace(gradient, wrt=(*gradient.wrt, None))),
         )
     return verify(out)
 
 
-def _flip_free(graph: Graph, b: GraphBuilder, ad_grads, names, out: Graph, contexts) -> FlipFree:
+def _twin_is_exact(graph: Graph, loops, contexts) -> bool:
+    """Whether the flip-free twin equals the Aδ densities wherever no routed condition flips.
+    A program that reads neighbours itself moves adjoints between samples (the NEIGHBOR
+    rule), so a jump weight could land on an unflagged sample: no twin for it; nor when a
+    rule read a neighbour (averaged product, secant) or a loop rule ran."""
+    own_stencil = any(stencil_radius(graph))
+    return bool(
+        contexts
+        and not loops
+        and not own_stencil
+        and not any(c.neighbour_rule_used for c in contexts)
+    )
+
+
+def _flip_free(graph: Graph, b: GraphBuilder, ad_grads, names, name, pad, contexts) -> FlipFree:
     """The record of `ir.flip_free`: the AD densities where no half kernel sees a routed
     condition flip (the only samples where the Aδ densities differ from them), 0 elsewhere,
     and the flag field."""
     seen = _flagged(b, contexts)
     zero = b.const(0.0)
-    outputs = [
-        b.node(Op.SELECT, seen, zero, ad_grads.get(c, zero)) for c in param_components(graph)
-    ]
+    comps = param_components(graph)
+    outputs = [b.node(Op.SELECT, seen, zero, ad_grads.get(c, zero)) for c in comps]
     flag = b.node(Op.SELECT, seen, b.const(1.0), zero)
+    record = GraphRecord(
+        sums=Sums(tuple(range(len(outputs))), tuple(pad)),
+        gradient=Gradient((*comps, None)),
+    )
     masked = Graph(
-        f"{out.name}.flip_free",
+        f"{name}.flip_free",
         (*outputs, flag),
         graph.axes,
         graph.params,
-        (*out.output_names, "flagged"),
+        (*(gradient_label(c) for c in comps), "flagged"),
         inputs=names,
-        meta={"sum_outputs": tuple(range(len(outputs))), "sum_pad": out.meta["sum_pad"]},
+        record=record,
     )
-    return FlipFree(out.outputs, verify(masked))
+    return FlipFree(verify(masked))
 
 
 # Conditions packed per float code: sums of distinct powers of two below 2^24 are exact in

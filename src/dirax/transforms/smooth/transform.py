@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from dirax.errors import SmoothingError, warn_user
 from dirax.ir.graph import Graph
@@ -328,7 +328,7 @@ def _output_graph(ctx: SmoothContext, graph: Graph, with_variance: bool) -> Grap
     if with_variance:
         outputs += [ctx.stats[o.id].var for o in graph.outputs]
         names += [f"{name}.var" for name in graph.output_names]
-    meta = {**without_loops(graph.meta), "smoothed": True}  # the loop is smoothed unrolled
+    record = replace(without_loops(graph.record), smoothed=True)  # loops smoothed unrolled
     return Graph(
         f"{graph.name}.smooth",
         tuple(outputs),
@@ -336,5 +336,5 @@ def _output_graph(ctx: SmoothContext, graph: Graph, with_variance: bool) -> Grap
         graph.params,
         tuple(names),
         inputs=graph.inputs,
-        meta=meta,
+        record=record,
     )
