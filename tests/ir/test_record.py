@@ -45,7 +45,10 @@ def _graphs() -> list[Graph]:
     ]
 
 
-pytestmark = pytest.mark.filterwarnings("ignore::dirax.transforms.smooth.transform.SmoothingFallbackWarning")
+# the smoothed loop's comparisons have no closed-form rule and fall back to Monte Carlo
+pytestmark = pytest.mark.filterwarnings(
+    "ignore::dirax.transforms.smooth.transform.SmoothingFallbackWarning"
+)
 
 
 def _values(record) -> list:

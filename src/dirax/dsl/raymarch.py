@@ -19,13 +19,15 @@ dx.abs for CSG), a ray origin o and a direction d per sample. Tracing:
    sampling axes with t fixed, and the decision of every min/max.
 
 With gradient="implicit" (the default) the loop is recorded as an `ir.regions.MarchLoop` in the
-program's meta: the ad and adelta transforms then never differentiate the iterations (the
+program's graph record: the ad and adelta transforms then never differentiate the iterations (the
 implicit-function-theorem rule, transforms.raymarch and transforms.adelta.raymarch). With
 gradient="unrolled" no record is written, so every transform differentiates the unrolled loop
 with its general rules (for comparison; a long tape).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 from dirax.dsl import functions as fn
 from dirax.dsl.trace import active_trace, trace_error
@@ -169,6 +171,132 @@ def _vec3(value, what: str) -> Vec:
     return value
 
 
+@dataclass(frozen=True)
+class MarchOptions:
+    """The checked options of one `dx.raymarch` call."""
+
+    steps: int
+    t_max: float
+    t_min: float
+    gradient: str  # one of GRADIENTS
+
+
+def _options(sdf, steps, t_max, t_min, gradient) -> MarchOptions:
+    if not callable(sdf):
+        raise _fail(f"dx.raymarch needs an SDF function of a vec3, got {type(sdf).__name__}")
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+        raise _fail(f"dx.raymarch needs steps >= 1 (an integer), got {steps!r}")
+    if gradient not in GRADIENTS:
+        raise _fail(f"gradient must be one of {GRADIENTS}, got {gradient!r}")
+    for name, value in (("t_max", t_max), ("t_min", t_min)):
+        if not is_number(value):
+            raise _fail(f"dx.raymarch's {name} must be a number, got {type(value).__name__}")
+    if not float(t_max) > float(t_min):
+        raise _fail(f"dx.raymarch needs t_max > t_min, got t_max={t_max}, t_min={t_min}")
+    return MarchOptions(steps, float(t_max), float(t_min), gradient)
+
+
+def _rays(origin, direction) -> tuple[Vec, Vec]:
+    o, d = _vec3(origin, "origin"), _vec3(direction, "direction")
+    if all(is_number(c) for c in d) and sum(float(c) ** 2 for c in d) == 0.0:
+        raise _fail("dx.raymarch's direction has length 0; give each ray a direction")
+    return o, d
+
+
+@dataclass(frozen=True)
+class _Approach:
+    """The unrolled march: t after the last step, and t and |f| at the closest approach."""
+
+    t: Expr
+    t_best: Expr
+    closest: Expr
+
+
+def _march(trace, body: _Body, o: Vec, d: Vec, opts: MarchOptions) -> _Approach:
+    """The sphere-tracing loop, unrolled. A NaN distance makes t NaN for the rest of the march
+    (min propagates NaN), so one test at the end finds it; the closest approach never takes a
+    NaN (NaN < x is false). t's bound is max(t_max, t_best) = t_max: the same value, but each
+    step then reads the previous step's tracking, so an interpreter that evaluates the nodes
+    depth-first finishes each step before the next (memory does not grow with the steps)."""
+
+    def dist_at(p: Vec) -> Expr:
+        nodes = [as_node(c, trace) for c in p]
+        return Expr(body.at([body.dist], nodes, body.dist_order)[0], trace)
+
+    t, t_best, closest = opts.t_min, opts.t_min, FAR
+    for _ in range(opts.steps):
+        dist = dist_at(o + d * t)
+        gap = fn.abs(dist)
+        better = gap < closest
+        t_best = fn.select(better, t, t_best)
+        closest = fn.select(better, gap, closest)
+        t = fn.min(t + dist, fn.max(opts.t_max, t_best))
+    return _Approach(t, t_best, closest)
+
+
+@dataclass(frozen=True)
+class _Surface:
+    """The march's outputs, sanitised: an invalid sample is a miss at t_max, zero normal."""
+
+    t: Node
+    hit: Node  # 1.0 / 0.0
+    position: list[Node]  # p = o + t d, t the sanitised t
+    grad: Vec  # the SDF's gradient at p (0 where invalid)
+    label: Expr | None
+    invalid: Expr
+    invalid_node: Node
+
+
+def _surface(trace, body: _Body, o: Vec, d: Vec, march: _Approach, t_max: float) -> _Surface:
+    bad = (fn.dot(d, d) <= 0.0) | (march.t != march.t)
+    bad_node = as_node(bad, trace, DType.BOOL)
+    bad = Expr(bad_node, trace)
+    converged = (march.closest < HIT_RATIO * march.t_best) & ~bad
+    t_hat = fn.select(bad, t_max, march.t_best)
+    hit_f = fn.select(converged, 1.0, 0.0)
+    t_node, hit_node = as_node(t_hat, trace), as_node(hit_f, trace)
+    p_hat = [as_node(c, trace) for c in (o + d * Expr(t_node, trace))]
+    grad = [Expr(g, trace) for g in body.at(body.grad, p_hat)]
+    grad = Vec(*[fn.select(bad, 0.0, g) for g in grad])
+    label = None
+    if body.label is not None:
+        label = fn.select(bad, 0.0, Expr(body.at([body.label], p_hat)[0], trace))
+    return _Surface(t_node, hit_node, p_hat, grad, label, bad, bad_node)
+
+
+def _loop_record(trace, body: _Body, d: Vec, surface: _Surface, index: int) -> MarchLoop:
+    """What the implicit-function-theorem rule reads (ir.regions.MarchLoop)."""
+    b, p_hat, t_node = trace.builder, surface.position, surface.t
+    f0, f1 = body.at([body.dist, body.flipped], p_hat)
+    g0 = [as_node(c, trace) for c in surface.grad]
+    axes = [b.leaf(Op.AXIS, i) for i in range(len(trace.axes))]
+    gd0, *fx0 = node_vjp(b, f0, [t_node, *axes])
+    gd1, *fx1 = node_vjp(b, f1, [t_node, *axes])
+    raw = Vec(*[Expr(g, trace) for g in body.at(body.grad, p_hat)])
+    cos = fn.abs(Expr(gd0, trace)) / (fn.length(raw) * fn.length(d) + 1e-20)
+    outputs = [t_node, surface.hit, *g0]
+    if surface.label is not None:
+        outputs.append(as_node(surface.label, trace))
+    # a constant output (a normal component of a plane, a fixed label) is a hash-consed
+    # CONST shared with the rest of the program: it is no loop output
+    unique = [n for n in {n.id: n for n in outputs}.values() if n.src]
+    return MarchLoop(
+        index=index,
+        t=t_node,
+        hit=surface.hit,
+        outputs=tuple(unique),
+        f0=f0,
+        f1=f1,
+        cos=as_node(cos, trace),
+        gd0=gd0,
+        gd1=gd1,
+        fx0=tuple(fx0),
+        fx1=tuple(fx1),
+        decisions=tuple(body.at(list(body.decisions), p_hat)),
+        invalid=surface.invalid_node,
+    )
+
+
 class RaymarchingLoop:
     """A sphere-traced ray per sample: `.t`, `.hit` (bool), `.position`, `.normal` (unit),
     `.label` (None unless the SDF returns one), `.distance` (the closest approach |f|) and
@@ -185,99 +313,24 @@ class RaymarchingLoop:
         t_min: float = 0.0,
         gradient: str = "implicit",
     ):
-        if not callable(sdf):
-            raise _fail(f"dx.raymarch needs an SDF function of a vec3, got {type(sdf).__name__}")
-        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
-            raise _fail(f"dx.raymarch needs steps >= 1 (an integer), got {steps!r}")
-        if gradient not in GRADIENTS:
-            raise _fail(f"gradient must be one of {GRADIENTS}, got {gradient!r}")
-        for name, value in (("t_max", t_max), ("t_min", t_min)):
-            if not is_number(value):
-                raise _fail(f"dx.raymarch's {name} must be a number, got {type(value).__name__}")
-        if not float(t_max) > float(t_min):
-            raise _fail(f"dx.raymarch needs t_max > t_min, got t_max={t_max}, t_min={t_min}")
-        o, d = _vec3(origin, "origin"), _vec3(direction, "direction")
-        if all(is_number(c) for c in d) and sum(float(c) ** 2 for c in d) == 0.0:
-            raise _fail("dx.raymarch's direction has length 0; give each ray a direction")
+        opts = _options(sdf, steps, t_max, t_min, gradient)
+        o, d = _rays(origin, direction)
         trace = trace_of(o, d) or active_trace("dx.raymarch")
-        b = trace.builder
         index = len(trace.loops)
         body = _Body(trace, sdf, index)
-
-        def dist_at(p: Vec) -> Expr:
-            nodes = [as_node(c, trace) for c in p]
-            return Expr(body.at([body.dist], nodes, body.dist_order)[0], trace)
-
-        # the sphere-tracing loop, unrolled. A NaN distance makes t NaN for the rest of the
-        # march (min propagates NaN), so one test at the end finds it; the closest approach
-        # never takes a NaN (NaN < x is false). t's bound is max(t_max, t_best) = t_max: the
-        # same value, but each step then reads the previous step's tracking, so an
-        # interpreter that evaluates the nodes depth-first finishes each step before the
-        # next (memory does not grow with the step count)
-        t, t_best, closest = float(t_min), float(t_min), FAR
-        for _ in range(steps):
-            dist = dist_at(o + d * t)
-            gap = fn.abs(dist)
-            better = gap < closest
-            t_best = fn.select(better, t, t_best)
-            closest = fn.select(better, gap, closest)
-            t = fn.min(t + dist, fn.max(float(t_max), t_best))
-        bad = (fn.dot(d, d) <= 0.0) | (t != t)
-        bad_node = as_node(bad, trace, DType.BOOL)
-        bad = Expr(bad_node, trace)
-        converged = (closest < HIT_RATIO * t_best) & ~bad
-        # outputs, sanitised: an invalid sample is a miss at t_max with a zero normal
-        t_hat = fn.select(bad, float(t_max), t_best)
-        hit_f = fn.select(converged, 1.0, 0.0)
-        t_node, hit_node = as_node(t_hat, trace), as_node(hit_f, trace)
-        p_hat = [as_node(c, trace) for c in (o + d * Expr(t_node, trace))]
-        grad = [Expr(g, trace) for g in body.at(body.grad, p_hat)]
-        grad = Vec(*[fn.select(bad, 0.0, g) for g in grad])
-        label = None
-        if body.label is not None:
-            label = fn.select(bad, 0.0, Expr(body.at([body.label], p_hat)[0], trace))
-        self.t = Expr(t_node, trace)
-        self.hit = Expr(hit_node, trace) > 0.5
+        march = _march(trace, body, o, d, opts)
+        surface = _surface(trace, body, o, d, march, opts.t_max)
+        self.t = Expr(surface.t, trace)
+        self.hit = Expr(surface.hit, trace) > 0.5
         self.position = o + d * self.t
-        self.normal = grad / fn.max(fn.length(grad), 1e-12)
-        self.label = label
-        self.distance = closest
-        self.invalid = bad
+        self.normal = surface.grad / fn.max(fn.length(surface.grad), 1e-12)
+        self.label = surface.label
+        self.distance = march.closest
+        self.invalid = surface.invalid
         self.steps = steps
         self.gradient = gradient
-        if gradient == "unrolled":
-            return
-        # what the implicit-function-theorem rule reads (ir.regions.MarchLoop)
-        f0, f1 = body.at([body.dist, body.flipped], p_hat)
-        g0 = [as_node(c, trace) for c in grad]
-        axes = [b.leaf(Op.AXIS, i) for i in range(len(trace.axes))]
-        gd0, *fx0 = node_vjp(b, f0, [t_node, *axes])
-        gd1, *fx1 = node_vjp(b, f1, [t_node, *axes])
-        raw = Vec(*[Expr(g, trace) for g in body.at(body.grad, p_hat)])
-        cos = fn.abs(Expr(gd0, trace)) / (fn.length(raw) * fn.length(d) + 1e-20)
-        outputs = [t_node, hit_node, *g0]
-        if label is not None:
-            outputs.append(as_node(label, trace))
-        # a constant output (a normal component of a plane, a fixed label) is a hash-consed
-        # CONST shared with the rest of the program: it is no loop output
-        unique = [n for n in {n.id: n for n in outputs}.values() if n.src]
-        trace.loops.append(
-            MarchLoop(
-                index=index,
-                t=t_node,
-                hit=hit_node,
-                outputs=tuple(unique),
-                f0=f0,
-                f1=f1,
-                cos=as_node(cos, trace),
-                gd0=gd0,
-                gd1=gd1,
-                fx0=tuple(fx0),
-                fx1=tuple(fx1),
-                decisions=tuple(body.at(list(body.decisions), p_hat)),
-                invalid=bad_node,
-            )
-        )
+        if gradient == "implicit":  # "unrolled" writes no record: the loop is plain nodes
+            trace.loops.append(_loop_record(trace, body, d, surface, index))
 
 
 def raymarch(
