@@ -4,19 +4,21 @@
 evaluation whatever the number of parameters. "fd" (central differences, `step=` in parameter
 units: 2n renders) and "spsa" (`step=`, `samples=`: 2 renders per sample) perturb the forward
 render. All return the same dict, so every method can be compared on the same program.
+
+Graphs and lowered functions come from the compile path (`dirax.compile`), which keeps them:
+a second vjp or gradient map with new parameter values runs the function already compiled.
 """
 
 from __future__ import annotations
 
 import difflib
+from dataclasses import replace
 
 import numpy as np
 
-from dirax.backends import get_backend
-from dirax.compile import compile_graph
+from dirax.compile import CompileOptions, compile_graph, evaluate
 from dirax.dsl.params import resolve
 from dirax.errors import GradientError, check_seed
-from dirax.transforms.reverse import field_outputs
 
 
 def cotangent_fields(program, cotangent) -> tuple[tuple[int, ...], dict[str, np.ndarray]]:
@@ -38,11 +40,12 @@ def unflatten(program, sums) -> dict[str, np.ndarray]:
 
 
 def _transform_vjp(transform: str, program, params, cotangent, backend, seed, dtype=None):
-    graph = compile_graph(program, transform)
+    options = CompileOptions(transform=transform, backend=backend)
+    compile_graph(program, options=options)  # transform errors before cotangent errors
     shape, inputs = cotangent_fields(program, cotangent)
     values = resolve(program.params, params, program.name)
-    options = {"dtype": np.dtype(dtype)} if dtype is not None and backend == "numpy" else {}
-    result = get_backend(backend).evaluate(graph, shape, values, inputs, seed=seed, **options)
+    options = replace(options, shape=shape)
+    result = evaluate(program, options, values, inputs, seed=seed, dtype=dtype)
     return unflatten(program, result.sums)
 
 
@@ -63,9 +66,9 @@ def check_step(step, what: str = "finite-difference") -> float:
     return float(step)
 
 
-def _render(module, graph, program, shape, values, seed) -> np.ndarray:
+def _render(program, options: CompileOptions, values, seed) -> np.ndarray:
     """The forward image as float64, (..., C) for vector programs."""
-    fields = module.evaluate(graph, shape, values, seed=seed).fields
+    fields = evaluate(program, options, values, seed=seed).fields
     image = np.stack(fields, axis=-1) if program.output_size else fields[0]
     return image.astype(np.float64)
 
@@ -76,8 +79,7 @@ def fd_vjp(program, params, cotangent, backend="jax", seed=0, step=1e-3):
     shape, _ = cotangent_fields(program, cotangent)
     cot = np.asarray(cotangent, dtype=np.float64)
     base = resolve(program.params, params, program.name)
-    graph = compile_graph(program)
-    module = get_backend(backend)
+    options = CompileOptions(backend=backend, shape=shape)
     out = {}
     for spec in program.params:
         grads = np.zeros(spec.size)
@@ -86,7 +88,7 @@ def fd_vjp(program, params, cotangent, backend="jax", seed=0, step=1e-3):
             for sign in (1.0, -1.0):
                 moved = {k: v.copy() for k, v in base.items()}
                 moved[spec.name][i] += sign * step
-                renders.append(_render(module, graph, program, shape, moved, seed))
+                renders.append(_render(program, options, moved, seed))
             grads[i] = np.sum(cot * (renders[0] - renders[1])) / (2 * step)
         out[spec.name] = grads if spec.is_vector else grads.reshape(())
     return out
@@ -101,8 +103,7 @@ def spsa_vjp(program, params, cotangent, backend="jax", seed=0, step=1e-3, sampl
     shape, _ = cotangent_fields(program, cotangent)
     cot = np.asarray(cotangent, dtype=np.float64)
     base = resolve(program.params, params, program.name)
-    graph = compile_graph(program)
-    module = get_backend(backend)
+    options = CompileOptions(backend=backend, shape=shape)
     rng = np.random.default_rng(seed)
     total = {k: np.zeros_like(v) for k, v in base.items()}
     for _ in range(samples):
@@ -110,7 +111,7 @@ def spsa_vjp(program, params, cotangent, backend="jax", seed=0, step=1e-3, sampl
         losses = []
         for sign in (1.0, -1.0):
             moved = {k: v + sign * step * direction[k] for k, v in base.items()}
-            image = _render(module, graph, program, shape, moved, seed)
+            image = _render(program, options, moved, seed)
             losses.append(float(np.sum(cot * image)))
         slope = (losses[0] - losses[1]) / (2 * step)
         for k in total:
@@ -158,27 +159,26 @@ def gradient_map(program, params, name, shape, method="adelta", backend="jax", s
         raise GradientError(f"gradient_map supports {', '.join(TRANSFORM_METHODS)} and fd")
     graph = compile_graph(program, method)
     wanted = [i for i, n in enumerate(graph.output_names) if n.startswith(f"grad:{name}:")]
-    fields_graph = field_outputs(graph, wanted)
-    module = get_backend(backend)
+    # the chosen densities per sample: one graph and one lowering per (program, name, grid)
+    options = CompileOptions(transform=method, fields=tuple(wanted), backend=backend, shape=shape)
     out = np.zeros((*grid_array, channels, spec.size))
     for c in range(channels):
         inputs = {k: np.zeros(grid_array, np.float32) for k in graph.inputs}
         inputs[f"cot:{c}"] = np.ones(grid_array, np.float32)
-        fields = module.evaluate(fields_graph, shape, values, inputs, seed=seed).fields
+        fields = evaluate(program, options, values, inputs, seed=seed).fields
         out[..., c, :] = np.stack(fields, axis=-1)
     return _squeeze_map(program, spec, out)
 
 
 def _fd_map(program, values, spec, shape, backend, seed, step):
-    graph = compile_graph(program)
-    module = get_backend(backend)
+    options = CompileOptions(backend=backend, shape=shape)
     maps = []
     for i in range(spec.size):
         renders = []
         for sign in (1.0, -1.0):
             moved = {k: v.copy() for k, v in values.items()}
             moved[spec.name][i] += sign * step
-            image = _render(module, graph, program, shape, moved, seed)
+            image = _render(program, options, moved, seed)
             renders.append(image if program.output_size else image[..., None])
         maps.append((renders[0] - renders[1]) / (2 * step))
     return _squeeze_map(program, spec, np.stack(maps, axis=-1))

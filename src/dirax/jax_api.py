@@ -2,8 +2,9 @@
 
 `jax_function(program, width, height, method="ad")` returns `f(params) -> image` wrapped in
 `jax.custom_vjp`: the forward pass runs the lowered program, the backward pass runs the lowered
-gradient graph. So `jax.jit`, `jax.grad`, `jax.vmap` and optax compose with it, and any JAX
-loss can sit on top.
+gradient graph, both from the compile path (`dirax.compile`, which keeps them: a second
+`jax_function` of the same program and grid lowers nothing again). So `jax.jit`, `jax.grad`,
+`jax.vmap` and optax compose with it, and any JAX loss can sit on top.
 """
 
 from __future__ import annotations
@@ -12,8 +13,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from dirax.backends import jax_backend
-from dirax.compile import compile_graph
+from dirax.compile import CompileOptions, lower
 from dirax.errors import GradientError, ParamError, check_seed
 
 # gradient method -> transform name in compile.TRANSFORMS
@@ -32,8 +32,8 @@ def jax_function(program, width=None, height=None, method="ad", *, shape=None, s
         )
     dims = program.grid_dims(width, height, shape)
     default_seed = check_seed(seed)
-    forward = jax_backend.lower(compile_graph(program), dims)
-    backward = jax_backend.lower(compile_graph(program, JAX_METHODS[method]), dims)
+    forward = lower(program, CompileOptions(shape=dims))
+    backward = lower(program, CompileOptions(transform=JAX_METHODS[method], shape=dims))
     defaults = {p.name: np.asarray(p.default, dtype=np.float32) for p in program.params}
     specs = {p.name: p for p in program.params}
     channels = program.output_size

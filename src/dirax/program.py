@@ -1,17 +1,18 @@
 """`@dx.program` and the `Program` a user calls: render, vjp, info, without.
 
-Sits on top of the pipeline: it asks `compile.compile_graph` for the IR and hands it to a
-backend. Tracing itself lives in `dsl.program`; gradient methods in `gradients`.
+Sits on top of the pipeline: it asks the compile path (`dirax.compile`) for the IR and runs it
+there, which keeps the lowered function for the next render. Tracing itself lives in
+`dsl.program`; gradient methods in `gradients`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from dirax import compile as pipeline
 from dirax import gradients
 from dirax.analysis import analyze, dirac_params
-from dirax.backends import get_backend
-from dirax.compile import compile_graph
+from dirax.compile import CompileOptions, compile_graph
 from dirax.dsl.params import Param, resolve
 from dirax.dsl.program import ProgramDef
 from dirax.errors import DiraxError, ParamError, check_seed
@@ -47,16 +48,15 @@ def _checked(program: ProgramDef, dims: tuple) -> tuple[int, ...]:
     return tuple(int(d) for d in dims)
 
 
-def evaluate_fields(graph, shape, values, channels, backend, seed, check, dtype) -> np.ndarray:
-    """Run `graph`'s field outputs on `backend` and stack them as an image: the one evaluation
-    path of programs and of the objects built from them (smoothed programs)."""
+def evaluate_fields(program, options: CompileOptions, values, seed, check, dtype) -> np.ndarray:
+    """Run `program` compiled under `options` (backend, grid shape) and stack its field outputs
+    as an image: the one evaluation path of programs and of the objects built from them
+    (smoothed programs)."""
     seed = check_seed(seed)
-    module = get_backend(backend)
-    options = {"dtype": np.dtype(dtype)} if dtype is not None and backend == "numpy" else {}
-    if dtype is not None and backend != "numpy" and np.dtype(dtype) != np.float32:
+    if dtype is not None and options.backend != "numpy" and np.dtype(dtype) != np.float32:
         raise DiraxError("the jax backend runs float32; use backend='numpy' for float64")
-    result = module.evaluate(graph, tuple(shape), values, seed=seed, check=check, **options)
-    return stack_channels(result.fields, channels)
+    result = pipeline.evaluate(program, options, values, seed=seed, check=check, dtype=dtype)
+    return stack_channels(result.fields, program.output_size)
 
 
 def stack_channels(fields: list[np.ndarray], channels: int) -> np.ndarray:
@@ -96,9 +96,8 @@ class Program(ProgramDef):
     def evaluate(self, shape, params=None, backend="jax", seed=0, check=False, dtype=None):
         """The output over a grid of `shape` samples (axis order), laid out last axis first."""
         values = resolve(self.params, params, self.name)
-        return evaluate_fields(
-            compile_graph(self), shape, values, self.output_size, backend, seed, check, dtype
-        )
+        options = CompileOptions(backend=backend, shape=tuple(shape))
+        return evaluate_fields(self, options, values, seed, check, dtype)
 
     def render(
         self,

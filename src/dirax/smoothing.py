@@ -1,9 +1,10 @@
 """`dx.smooth(program)`: a program's bandlimited version, rendered like any program.
 
-Sits on top of the pipeline, beside `program.py`: it gets the traced graph from
-`compile.compile_graph`, runs the smoothing transform (`transforms.smooth`) with the user's
-options, and hands the result to a backend. One sample per pixel gives the program convolved
-with a Gaussian of std `sigma` (pixels) along its axes, approximately (spec ch. 5).
+Sits on top of the pipeline, beside `program.py`: it asks the compile path (`dirax.compile`)
+for the program under the smoothing transform (`transforms.smooth`) with the user's options,
+and runs it there (graph and lowered function kept per program and options). One sample per
+pixel gives the program convolved with a Gaussian of std `sigma` (pixels) along its axes,
+approximately (spec ch. 5).
 
 The constant-ρ mode (§2.1.4, Eq. 5.12) needs a sampling pass before the transform: the
 original program is evaluated on a 64 x 64 grid spread uniformly over the requested image
@@ -25,15 +26,15 @@ import numpy as np
 
 from dirax.backends.grid import Grid
 from dirax.backends.numpy_ref import evaluate_region
-from dirax.compile import compile_graph
+from dirax.compile import CompileOptions, compile_graph
 from dirax.dsl.params import resolve
 from dirax.errors import DiraxError, SmoothingError
 from dirax.ir.graph import Graph, copy_into
 from dirax.ir.node import GraphBuilder
 from dirax.ir.ops import BINARY, COMPARISON, DType, Op
 from dirax.ir.verify import verify
-from dirax.program import Program, _grid_shape, evaluate_fields
-from dirax.transforms.smooth import SmoothOptions, smooth_transform
+from dirax.program import Program, evaluate_fields
+from dirax.transforms.smooth import SmoothOptions
 from dirax.transforms.smooth import tunable_nodes as transform_tunable_nodes
 from dirax.transforms.smooth.transform import NodeRule, parse_rule
 
@@ -50,11 +51,10 @@ class SmoothedProgram:
         self.axes = program.axes
         self.params = program.params
         self.output_size = program.output_size
-        self._graphs: dict[tuple, Graph] = {}
-        self._base = compile_graph(program)
+        self._rho_tables: dict[tuple, dict[int, float]] = {}  # per grid size and parameters
         self._needs_rho_pass = self._uses_constant_rho()
-        if not self._needs_rho_pass:
-            self._graphs[()] = smooth_transform(self._base, options)
+        if not self._needs_rho_pass:  # bad options fail (and fallbacks warn) here
+            compile_graph(program, options=self.compile_options(), replay_warnings=True)
 
     def _uses_constant_rho(self) -> bool:
         default = parse_rule(self.options.rule, NodeRule(rho=self.options.rho))
@@ -62,24 +62,32 @@ class SmoothedProgram:
             return True
         return any(parse_rule(r, default).rho == "constant" for r in self.options.rules.values())
 
-    def graph(self, dims=None, params=None) -> Graph:
-        """The smoothed IR (for the constant-ρ mode: the one for this grid and parameters)."""
+    def compile_options(self, dims=None, params=None) -> CompileOptions:
+        """What the compile path builds: the smoothing transform with these options (for the
+        constant-ρ mode: with the ρ measured over this grid at these parameters)."""
         if not self._needs_rho_pass:
-            return self._graphs[()]
+            return CompileOptions(transform="smooth", smoothing=self.options)
         if dims is None:
             raise DiraxError("the constant-rho mode needs the grid size: use render() or pass dims")
         values = resolve(self.params, params, self.program.name)
         key = (tuple(dims), tuple((k, tuple(np.ravel(v))) for k, v in sorted(values.items())))
-        if key not in self._graphs:
-            table = constant_rho(self._base, tuple(dims), values)
-            options = replace(self.options, rho_table=table)
-            self._graphs[key] = smooth_transform(self._base, options)
-        return self._graphs[key]
+        fresh = key not in self._rho_tables
+        if fresh:
+            self._rho_tables[key] = constant_rho(compile_graph(self.program), tuple(dims), values)
+        smoothing = replace(self.options, rho_table=self._rho_tables[key])
+        options = CompileOptions(transform="smooth", smoothing=smoothing)
+        if fresh:  # a new graph to this object: its fallbacks warn, as a new transform did
+            compile_graph(self.program, options=options, replay_warnings=True)
+        return options
+
+    def graph(self, dims=None, params=None) -> Graph:
+        """The smoothed IR (for the constant-ρ mode: the one for this grid and parameters)."""
+        return compile_graph(self.program, options=self.compile_options(dims, params))
 
     def evaluate(self, shape, params=None, backend="jax", seed=0, check=False, dtype=None):
-        graph = self.graph(shape, params)
+        options = replace(self.compile_options(shape, params), backend=backend, shape=tuple(shape))
         values = resolve(self.params, params, self.program.name)
-        return evaluate_fields(graph, shape, values, self.output_size, backend, seed, check, dtype)
+        return evaluate_fields(self.program, options, values, seed, check, dtype)
 
     def render(
         self,
@@ -97,7 +105,7 @@ class SmoothedProgram:
 
         `seed` picks the per-pixel random numbers of MC-smoothed nodes (same seed, same image).
         """
-        dims = _grid_shape(self.program, width, height, shape)
+        dims = self.program.grid_dims(width, height, shape)
         return self.evaluate(dims, params, backend, seed, check, dtype)
 
     def __repr__(self) -> str:

@@ -16,13 +16,15 @@ independent halves. Defaults are the paper's: 10^5 RHS samples, 10^4 quadrature 
 kernel sample each.
 
 Everything runs as batched JAX evaluations (`jax.vmap` over offsets and parameter vectors of
-the lowered program and gradient graphs).
+the lowered program and gradient graphs). Graphs and lowered functions come from the compile
+path (`dirax.compile`: the grid-offset pass, then the transform, then the per-sample fields),
+which keeps them per program.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import jax
 import jax.numpy as jnp
@@ -30,14 +32,11 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from dirax.analysis import dirac_params
-from dirax.backends import jax_backend
+from dirax.compile import ALL_FIELDS, CompileOptions, compile_graph, lower
 from dirax.dsl.params import resolve
 from dirax.errors import GradientError, check_seed
-from dirax.ir.graph import Graph
-from dirax.transforms.ad import ad_transform
-from dirax.transforms.adelta import AdeltaOptions, adelta_transform
-from dirax.transforms.offset import OFFSET_PARAM, with_axis_offsets
-from dirax.transforms.reverse import field_outputs
+from dirax.transforms.adelta import AdeltaOptions
+from dirax.transforms.offset import OFFSET_PARAM
 
 PAPER_RHS_SAMPLES = 10**5
 PAPER_LHS_SAMPLES = 10**4
@@ -88,7 +87,10 @@ class Segment:
         self.delta_theta = self.theta1 - self.theta0
         self.xi = 2 * half_length / (20 * math.sqrt(n))  # normalised units
         self.m = len(program.axes)
-        self.graph = _cached(program, "metric:offset", lambda: with_axis_offsets(program.graph))
+        # the program over a grid shifted by the OFFSET_PARAM vector
+        self.options = CompileOptions(offsets=True, shape=self.shape)
+        self.graph = compile_graph(program, options=self.options)
+        self._forward = lower(program, self.options)
         self.channels = max(program.output_size, 1)
         self._render = jax.jit(jax.vmap(self._render_one))
 
@@ -102,7 +104,7 @@ class Segment:
         return out
 
     def _render_one(self, flat, offset):
-        fields, _ = jax_backend.lower(self.graph, self.shape)(self._params(flat, offset), {}, 0)
+        fields, _ = self._forward(self._params(flat, offset), {}, 0)
         return sum(fields)
 
     def render(self, flats: np.ndarray, offsets: np.ndarray) -> np.ndarray:
@@ -130,13 +132,6 @@ class Segment:
             yield s, min(self.batch, count - s)
 
 
-def _cached(program, key: str, build):
-    cache = program.__dict__.setdefault("_compiled", {})
-    if key not in cache:
-        cache[key] = build()
-    return cache[key]
-
-
 def estimate_rhs(seg: Segment, samples: int, seed: int, progress: bool):
     """(RHS map, noise floor): two independent halves, common random numbers within each."""
     rng = np.random.default_rng([seed, 1])
@@ -154,16 +149,20 @@ def estimate_rhs(seg: Segment, samples: int, seed: int, progress: bool):
 
 
 class _GradientFields:
-    """Batched per-pixel gradient densities of a gradient graph (all channels' cotangent = 1)."""
+    """Batched per-pixel gradient densities of a gradient graph (all channels' cotangent = 1):
+    the program compiled under `options` (the segment's offset pass, a transform, fields)."""
 
-    def __init__(self, seg: Segment, graph: Graph, densities: bool = True):
+    def __init__(self, seg: Segment, options: CompileOptions, densities: bool = True):
         n = seg.center.size if densities else 0
         self.seg, self.n = seg, n
-        self.graph = graph
-        ones = {name: jnp.ones(tuple(reversed(seg.shape)), jnp.float32) for name in graph.inputs}
+        self.graph = compile_graph(seg.program, options=options)
+        fn = lower(seg.program, options)
+        ones = {
+            name: jnp.ones(tuple(reversed(seg.shape)), jnp.float32) for name in self.graph.inputs
+        }
 
         def one(flat, offset):
-            fields, _ = jax_backend.lower(graph, seg.shape)(seg._params(flat, offset), ones, 0)
+            fields, _ = fn(seg._params(flat, offset), ones, 0)
             return fields[:n], fields[-1]  # param densities, last output
 
         self._fn = jax.jit(jax.vmap(one))
@@ -173,20 +172,20 @@ class _GradientFields:
         return np.asarray(dens, dtype=np.float64), np.asarray(last)
 
 
-def _transform_fields(seg: Segment, name: str, build, last_only=False) -> _GradientFields:
+def _transform_fields(seg: Segment, transform: str, adelta=None, last_only=False):
     """Batched fields of a gradient graph; `last_only` keeps just its last output (so XLA
     compiles none of the parameter densities when only, say, the axis choice is wanted)."""
-
-    def fields():
-        graph = build(seg.graph)
-        return field_outputs(graph, [len(graph.outputs) - 1] if last_only else None)
-
-    graph = _cached(seg.program, f"metric:{name}", fields)
-    return _GradientFields(seg, graph, densities=not last_only)
+    options = replace(
+        seg.options,
+        transform=transform,
+        adelta=AdeltaOptions() if adelta is None else adelta,
+        fields=(-1,) if last_only else ALL_FIELDS,
+    )
+    return _GradientFields(seg, options, densities=not last_only)
 
 
 def lhs_ad(seg: Segment, samples: int, seed: int, progress: bool) -> np.ndarray:
-    grads = _transform_fields(seg, "ad", ad_transform)
+    grads = _transform_fields(seg, "ad")
     rng = np.random.default_rng([seed, 2])
     path = seg.path(samples)
     total = np.zeros(tuple(reversed(seg.shape)))
@@ -200,21 +199,11 @@ def lhs_ad(seg: Segment, samples: int, seed: int, progress: bool) -> np.ndarray:
 def lhs_adelta(seg: Segment, samples: int, seed: int, progress: bool) -> np.ndarray:
     """Aδ: axis chosen per pixel at zero offset; offsets along the other axes only. Without
     Dirac parameters Aδ is plain AD and has no prefilter of its own, so it is measured as AD."""
-    if not dirac_params(seg.program.graph):
+    if not dirac_params(compile_graph(seg.program)):
         return lhs_ad(seg, samples, seed, progress)
     m = seg.m
-    choose = _transform_fields(
-        seg,
-        "adelta_axis",
-        lambda g: adelta_transform(g, AdeltaOptions(emit_axis_choice=True)),
-        last_only=True,
-    )
-    per_axis = [
-        _transform_fields(
-            seg, f"adelta{a}", lambda g, a=a: adelta_transform(g, AdeltaOptions(axes=(a,)))
-        )
-        for a in range(m)
-    ]
+    choose = _transform_fields(seg, "adelta", AdeltaOptions(emit_axis_choice=True), last_only=True)
+    per_axis = [_transform_fields(seg, "adelta", AdeltaOptions(axes=(a,))) for a in range(m)]
     rng = np.random.default_rng([seed, 3])
     path = seg.path(samples)
     total = np.zeros(tuple(reversed(seg.shape)))

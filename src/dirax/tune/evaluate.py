@@ -2,9 +2,10 @@
 the unsmoothed program (spec §5.2). The fitness function of the genetic search.
 
 Part of `dirax.tune`, between the variants (`variants.py`) and the search (`genetic.py`). For
-each variant: the smoothing transform (`transforms.smooth`) builds its graph, `truth.point_graph`
-makes it readable at scattered points, and the JAX backend compiles it once for a row of
-W x H samples. That one compiled function serves both measurements:
+each variant: the compile path (`dirax.compile.transform_graph`) runs the smoothing transform
+(`transforms.smooth`) to build its graph, `truth.point_graph` makes it readable at scattered
+points, and the compile path lowers it (`lower_graph`, JAX) once for a row of W x H samples.
+That one compiled function serves both measurements:
 
 - error: evaluated at the N random (x, y, t) points of the tuning ground truth (padded into
   the row); the RMS of `truth.rms_error`. MC nodes draw with a fixed seed, so the error is a
@@ -28,10 +29,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dirax.backends import jax_backend
+from dirax.compile import CompileOptions, lower_graph, transform_graph
 from dirax.dsl.params import resolve
 from dirax.smoothing import constant_rho
-from dirax.transforms.smooth import SmoothOptions, smooth_transform
+from dirax.transforms.smooth import SmoothOptions
 from dirax.tune import truth as T
 from dirax.tune.timing import time_call
 from dirax.tune.variants import Space, Variant
@@ -129,7 +130,7 @@ class Evaluator:
 
     # --- compiled functions -------------------------------------------------------------------
     def _compile(self, graph):
-        return jax_backend.lower(T.point_graph(graph, self.time_param), (self.length, 1))
+        return lower_graph(T.point_graph(graph, self.time_param), (self.length, 1))
 
     def _evaluator(self, fn, seed: int = MC_SEED):
         """points -> (C, len(points)) values of a compiled point graph, a row at a time."""
@@ -163,7 +164,10 @@ class Evaluator:
         options = SmoothOptions(sigma=self.sigmas, rule="none", rules=rules, rho_table=table)
         with warnings.catch_warnings():  # MC fallbacks are part of the variant, not news
             warnings.simplefilter("ignore")
-            return smooth_transform(self.graph, options)
+            # each variant once (scores are kept): not the per-program compile cache
+            return transform_graph(
+                self.graph, CompileOptions(transform="smooth", smoothing=options)
+            )
 
     def score(self, variant: Variant) -> Score:
         """The variant's score (cached: each variant is measured once per tuning run)."""
