@@ -197,6 +197,10 @@ class CompileCache:
     def clear(self) -> None:
         self._entries.clear()
 
+    def __len__(self) -> int:
+        """How many programs have entries."""
+        return len(self._entries)
+
     def stats(self) -> dict:
         return {"hits": self.hits, "misses": self.misses, "runs": dict(self.runs)}
 
@@ -307,9 +311,11 @@ def lower(program, options: CompileOptions, *, cache: CompileCache | None = None
     cache = CACHE if cache is None else cache
     shape = _checked_shape(options)
     key, graph = _compiled(program, options, False, cache)
+    # the graph's identity too: a graph rebuilt after eviction is lowered for itself (the
+    # old function holds the old graph, so its id cannot come back meanwhile)
     return cache.get(
         program,
-        ("lower", key, options.backend, shape),
+        ("lower", key, id(graph), options.backend, shape),
         "lower",
         lambda: _backend_lower(options.backend, graph, shape),
     )
