@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import contextlib
 import sys
+import threading
 import warnings
 import weakref
 from collections import Counter, OrderedDict
@@ -152,6 +153,7 @@ class CompileCache:
         self.misses = 0
         self._entries: dict[int, OrderedDict] = {}
         self._warning_registry: dict = {}  # warnings' "once per location" record
+        self._building = threading.RLock()
 
     def get(self, program, key: tuple, kind: str, build, replay_warnings=False) -> object:
         """The entry `key` of `program`, built (and counted under `kind`) when missing.
@@ -174,7 +176,9 @@ class CompileCache:
                 self._warn(caught)
             return value
         self.misses += 1
-        with warnings.catch_warnings(record=True) as caught:
+        # one build at a time (the view server has threads): recording warnings swaps the
+        # process-wide warning state
+        with self._building, warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             value = self.build(kind, build)
         self._warn(caught)  # under the caller's filters: "error" raises before it is stored
