@@ -89,7 +89,7 @@ def test_a_graph_is_built_once_per_program_and_options():
     # the fields pass reuses the cached transform
     fields = compile_graph(disc, options=CompileOptions("adelta", fields=ALL_FIELDS))
     assert runs["adelta"] == 2 and runs["fields"] == 1
-    assert len(fields.outputs) == len(first.outputs) and not fields.meta.get("sum_outputs")
+    assert len(fields.outputs) == len(first.outputs) and fields.record.sums is None
 
 
 def test_programs_do_not_share_entries_and_leave_the_cache_when_collected():

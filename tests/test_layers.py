@@ -86,14 +86,8 @@ ALLOWED = {
     "(api -> apps): a registry the shaders fill, or the loader moving up, would remove it",
     ("dirax.view.session", "dirax.cli_export"): "view imports cli_export.load_source; issue 13 "
     "item 4 moves load_source to loader.py",
-    ("dirax.gradients", "transforms+backends"): "gradients calls get_backend and reads "
-    "transforms.reverse.field_outputs; issue 13 item 1 routes it through compile",
     ("dirax.smoothing", "transforms+backends"): "smoothing runs smooth_transform and the NumPy "
     "interpreter itself: its own compile path (issue 13 item 1)",
-    ("dirax.optimize.metrics", "transforms+backends"): "metrics calls the transforms and "
-    "jax_backend.lower itself: its own compile path (issue 13 item 1)",
-    ("dirax.tune.evaluate", "transforms+backends"): "evaluate runs smooth_transform and the JAX "
-    "backend itself: its own compile path (issue 13 item 1)",
 }
 
 
