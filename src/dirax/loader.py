@@ -4,20 +4,36 @@ Sits on top of the pipeline, beside the CLI: it finds the program; tracing and r
 the core's job. A spec is a built-in name (`circle`), a path (`shader.py`, when the file
 defines exactly one program) or a path and a name (`shader.py:glow`). Every failure is a
 `ProgramLoadError` that says what went wrong, where, and what to do instead.
+
+`load_source` widens a spec to the SOURCE of `dirax export` and `dirax view`: also a fit
+result folder (params.json, with the components the fit pruned under "$removed", and
+summary.json naming the program); `read_params` reads a params JSON file. Both live here,
+below the CLI, so that `dirax.view` can use them without importing `dirax.cli`.
 """
 
 from __future__ import annotations
 
 import hashlib
 import importlib.util
+import json
 import os
 import sys
 import traceback
 from pathlib import Path
 
-from dirax.errors import ProgramLoadError
+from dirax.errors import DiraxError, ParamError, ProgramLoadError
+from dirax.optimize.report import REMOVED_KEY
 from dirax.program import Program
 from dirax.shaders import BUILTINS
+
+_JSON_KINDS = {
+    list: "an array",
+    str: "a string",
+    int: "a number",
+    float: "a number",
+    bool: "a boolean",
+    type(None): "null",
+}
 
 
 def load_program(spec: str) -> Program:
@@ -132,3 +148,109 @@ def _pick(programs: dict[str, Program], path: Path, name: str | None) -> Program
             f"{path}:NAME, e.g. {path}:{first}"
         )
     return next(iter(programs.values()))
+
+
+# --- params files and export/view sources -------------------------------------------------------
+
+
+def read_params(path: str) -> dict:
+    """A params JSON file: an object mapping parameter names to numbers or lists of numbers."""
+    file = Path(path)
+    if not file.is_file():
+        raise ParamError(f"--params: the file {path!r} does not exist")
+    try:
+        data = json.loads(file.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as error:
+        raise ParamError(
+            f"{path}:{error.lineno}:{error.colno}: not valid JSON ({error.msg}); write an object "
+            'such as {"r": 40, "color": [1, 0.5, 0]}'
+        ) from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise ParamError(f"--params: cannot read {path!r}: {error}") from None
+    if not isinstance(data, dict):
+        raise ParamError(
+            f"{path}: expected a JSON object mapping parameter names to values, got "
+            f"{_JSON_KINDS.get(type(data), 'a value')}; write e.g. "
+            + '{"r": 40, "color": [1, 0.5, 0]}'
+        )
+    return data
+
+
+def _is_program_spec(source: str) -> bool:
+    head, sep, tail = source.rpartition(":")
+    return source in BUILTINS or source.endswith(".py") or (bool(sep) and head.endswith(".py"))
+
+
+def _fit_program(folder: Path, spec: str | None) -> Program:
+    """The program a fit result folder was fitted with: --program, else summary.json's."""
+    if spec is not None:
+        return load_program(spec)
+    summary = folder / "summary.json"
+    if not summary.is_file():
+        raise ProgramLoadError(
+            f"{summary} does not exist, so the program of this fit is unknown; give it with "
+            "--program SHADER (a built-in name or path/to/file.py)"
+        )
+    try:
+        name = json.loads(summary.read_text(encoding="utf-8")).get("program")
+    except (json.JSONDecodeError, OSError, UnicodeDecodeError, AttributeError) as error:
+        raise ProgramLoadError(
+            f"{summary}: cannot read the program name ({error}); give it with --program SHADER"
+        ) from None
+    if not isinstance(name, str) or not name:
+        raise ProgramLoadError(
+            f'{summary} has no "program" name; give the program with --program SHADER'
+        )
+    if name not in BUILTINS:
+        raise ProgramLoadError(
+            f"{summary} names the program {name!r}, which is not a built-in "
+            f"({', '.join(BUILTINS)}); give its file with --program path/to/file.py"
+        )
+    return load_program(name)
+
+
+def load_source(source: str, program_spec: str | None = None, params_file: str | None = None):
+    """(program, params dict, where the params came from or None) for an export SOURCE."""
+    folder = Path(source)
+    if folder.is_dir():
+        params_path = folder / "params.json"
+        if not params_path.is_file():
+            raise ParamError(
+                f"{folder} has no params.json, so it is not a fit result folder (dirax fit "
+                "writes params.json and summary.json into its --out folder)"
+            )
+        if params_file is not None:
+            raise DiraxError("--params: a fit result folder brings its own params.json")
+        program = _fit_program(folder, program_spec)
+        params = read_params(str(params_path))
+        origin = str(params_path)
+    else:
+        if program_spec is not None:
+            raise DiraxError(
+                "--program names the program of a fit result folder; SOURCE is not one"
+            )
+        if not _is_program_spec(source):
+            raise ProgramLoadError(
+                f"the fit result folder {source!r} does not exist, and {source!r} is neither a "
+                f"built-in ({', '.join(BUILTINS)}) nor a shader file (path/to/file.py)"
+            )
+        program = load_program(source)
+        params = read_params(str(Path(params_file))) if params_file else {}
+        origin = params_file
+    return _without_pruned(program, params, origin), params, origin
+
+
+def _without_pruned(program: Program, params: dict, origin: str | None) -> Program:
+    """`program` less the components a fit pruned (popped from `params`, under "$removed")."""
+    removed = params.pop(REMOVED_KEY, None)
+    if removed is None:
+        return program
+    if not isinstance(removed, list) or not all(isinstance(r, str) for r in removed):
+        raise ParamError(
+            f'{origin}: "{REMOVED_KEY}" lists the components a fit pruned, as strings; '
+            f"got {removed!r}"
+        )
+    try:
+        return program.without(removed) if removed else program
+    except ParamError as error:
+        raise ParamError(f"{origin}: {error}") from None

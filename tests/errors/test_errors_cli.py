@@ -1,5 +1,5 @@
 """Bad command lines: every user error is `dirax: error: ...` on stderr, exit status 2, and no
-traceback. Run in-process through `dirax.cli.main`, plus one run of the real entry point."""
+traceback. Run in-process through `dirax.cli.main.main`, plus one run of the real entry point."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from dirax.cli import main
+from dirax.cli.main import main
 
 SMALL = ["--size", "16x12"]
 

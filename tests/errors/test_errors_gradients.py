@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import dirax as dx
-from dirax.cli import main
+from dirax.cli.main import main
 from dirax.shaders import circle
 
 COT = np.ones((16, 16, 3))

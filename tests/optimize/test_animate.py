@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from dirax.cli_sequence import add_sequence_parsers
+from dirax.cli.sequence import add_parser as add_sequence_parsers
 from dirax.errors import DiraxError
 from dirax.optimize import animate, rope_layout
 from dirax.optimize.images import psnr

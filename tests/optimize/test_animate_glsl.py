@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import dirax as dx
-from dirax.cli_export import add_export_parsers
+from dirax.cli.export import add_parser as add_export_parsers
 from dirax.errors import DiraxError, ParamError
 from dirax.optimize import animate
 from dirax.optimize.images import psnr
@@ -22,8 +22,8 @@ from dirax.optimize.space import resampled
 from dirax.shaders import BUILTINS
 from dirax.shaders.rope import make_rope
 from tests.backends.test_glsl import as_displayed, fragment_source, glslang_errors, render_gl
+from tests.cli.test_export import export
 from tests.optimize.test_animate import BASE, GROWN, SPLIT, keyframe, write
-from tests.test_cli_export import export
 
 SIZE = (64, 64)
 MIN_PSNR = 35.0  # GL (float32) against JAX of the same frame; built-ins reach >= 40 dB

@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from dirax.cli_compare import add_compare_parsers
+from dirax.cli.compare import add_parser as add_compare_parsers
 from dirax.errors import DiraxError, FitError
 from dirax.optimize.compare import LABELS, METHODS, compare, markdown_table, parse_methods
 from dirax.optimize.images import save_png

@@ -11,7 +11,7 @@ import json
 import numpy as np
 import pytest
 
-from dirax.cli import main
+from dirax.cli.main import main
 from dirax.errors import DiraxError
 from dirax.optimize import rope_init, rope_layout, sequence
 from dirax.optimize.images import psnr, save_png

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import dirax.optimize.session as session
-from dirax.cli import main
+from dirax.cli.main import main
 from dirax.errors import FitError
 from dirax.optimize import checkpoint
 from dirax.optimize.images import read_image, save_png

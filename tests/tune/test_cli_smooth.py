@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from dirax.cli import main
+from dirax.cli.main import main
 from dirax.tune import parse_budget
 from dirax.tune.variants import TuneError
 

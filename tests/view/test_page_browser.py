@@ -16,7 +16,7 @@ import time
 import numpy as np
 import pytest
 
-from dirax.cli import read_params
+from dirax.loader import read_params
 from dirax.optimize.images import psnr
 from dirax.shaders import circle
 from tests.view.conftest import CIRCLE

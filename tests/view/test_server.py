@@ -11,10 +11,10 @@ import urllib.request
 import numpy as np
 import pytest
 
-from dirax.cli import main, read_params
-from dirax.cli_export import load_source
-from dirax.cli_view import add_view_parsers
+from dirax.cli.main import main
+from dirax.cli.view import add_parser as add_view_parsers
 from dirax.errors import DiraxError
+from dirax.loader import load_source, read_params
 from dirax.view import ViewSession, make_server
 from dirax.view.server import MAX_BODY
 from tests.view.conftest import CIRCLE, fit_folder

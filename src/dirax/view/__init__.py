@@ -2,7 +2,7 @@
 
 On top of the GLSL export (`dirax.export`): `session` holds the program and its values,
 `values` checks what the page sends, `server` serves the page (`page.html`, `page.js`) on
-127.0.0.1. The command line is `dirax.cli_view`.
+127.0.0.1. The command line is `dirax.cli.view`.
 """
 
 from dirax.view.server import DEFAULT_PORT, ViewServer, make_server

@@ -1,6 +1,6 @@
 """The local web server of `dirax view`: the editing page, the shader as JSON, saving values.
 
-The outermost layer of the editing page (the command is `dirax.cli_view`; what it serves comes
+The outermost layer of the editing page (the command is `dirax.cli.view`; what it serves comes
 from `dirax.view.session`). Standard library only, bound to 127.0.0.1 and nothing else:
 
 * ``GET /`` and ``GET /page.js``: the page (`page.html`, `page.js`, package data);

@@ -1,7 +1,7 @@
 """What `dirax view` edits: one program, its current parameter values and where they are saved.
 
 Sits between the command line and the HTTP server (`dirax.view.server`): a SOURCE is resolved
-to (program, params) as `dirax export` does (`dirax.cli_export.load_source`), the GLSL comes
+to (program, params) as `dirax export` does (`dirax.loader.load_source`), the GLSL comes
 from `dirax.export` (the es300 flavour, one uniform per parameter), and a save writes
 params.json atomically (`dirax.optimize.report.write_json`), with the pruned components under
 "$removed" as the fit wrote them.
@@ -68,8 +68,8 @@ class ViewSession:
     def load(cls, source: str, program_spec: str | None = None, save: str | None = None):
         """SOURCE as `dirax export` reads it; `save` defaults to the fit folder's params.json,
         else ./params.json."""
-        from dirax.cli_export import load_source
         from dirax.export import export_glsl
+        from dirax.loader import load_source
 
         program, params, origin = load_source(source, program_spec)
         if len(program.axes) != 2:

@@ -1,37 +1,25 @@
-"""The `dirax smooth` command, and the `--smooth variant.json` option of `dirax render`.
+"""The `dirax smooth` command: a search for per-node smoothing rules (antialiasing).
 
-Part of the command line (`dirax.cli` registers the parser and calls `render_program`); the
-work is done by `dirax.tune` (the search and its reports) and `dirax.smoothing`.
+Part of the command line (`dirax.cli.main` registers `add_parser`); the work is done by
+`dirax.tune` (the search and its reports). The variant files it writes are read back by
+`dirax render --smooth` (`dirax.cli.render.render_program`).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from dirax.cli.args import check_seed, is_scene, optional_size
 from dirax.errors import DiraxError
 from dirax.scenes import GEOMETRIES, PARALLAX
 
 
-def _scenes():
-    try:
-        from dirax import scenes
-    except ImportError:
-        return None
-    return scenes
-
-
-def _is_scene(name: str) -> bool:
-    scenes = _scenes()
-    return scenes is not None and name in scenes.SHADER_NAMES
-
-
 def cmd_smooth(args, out) -> int:
-    from dirax.cli import parse_size
     from dirax.tune import tune_smoothing
     from dirax.tune.api import SUPERSAMPLING_COUNTS, parse_budget
 
     budget = parse_budget(args.tune)
-    if not _is_scene(args.shader) and (args.geometry != "plane" or args.parallax != "none"):
+    if not is_scene(args.shader) and (args.geometry != "plane" or args.parallax != "none"):
         raise DiraxError(
             f"--geometry and --parallax apply to the scenes of dirax.scenes; {args.shader!r} "
             "is not one (it is used as it is)"
@@ -47,8 +35,7 @@ def cmd_smooth(args, out) -> int:
             raise DiraxError(f"{flag} must be at least 1, got {value}")
     if args.population < 2:
         raise DiraxError(f"--population must be at least 2, got {args.population}")
-    if not 0 <= args.seed < 2**32:
-        raise DiraxError(f"--seed: expected an integer in [0, 2**32), got {args.seed}")
+    check_seed(args.seed)
     target = args.out or f"out/{args.shader.replace('/', '_')}_smooth"
     folder = Path(target)
     if folder.exists() and not folder.is_dir():
@@ -63,7 +50,7 @@ def cmd_smooth(args, out) -> int:
         generations=args.generations,
         dorn_only=args.dorn_only,
         out=folder,
-        size=parse_size(args.size) if args.size else None,
+        size=optional_size(args.size),
         truth_samples=args.truth_samples,
         image_spp=args.image_spp,
         supersampling=tuple(n for n in SUPERSAMPLING_COUNTS if n <= args.max_ss),
@@ -102,7 +89,8 @@ def _counts(text: str) -> tuple[int, ...]:
     return counts
 
 
-def add_smooth_parsers(sub) -> None:
+def add_parser(sub) -> None:
+    """Register `dirax smooth` on an argparse subparsers object."""
     p = sub.add_parser(
         "smooth",
         help="tune per-node smoothing rules (antialiasing): a Pareto front of variants",
@@ -133,43 +121,4 @@ def add_smooth_parsers(sub) -> None:
     p.set_defaults(run=cmd_smooth)
 
 
-# --- dirax render NAME --smooth variant.json -----------------------------------------------------
-
-
-def render_program(spec: str, smooth: str | None):
-    """The program `dirax render` draws: `spec` loaded (a scene name too), or its smoothed
-    variant from a variant file. Every problem with the file is a DiraxError raised before
-    anything is rendered or written."""
-    from dirax.loader import load_program
-
-    data = None
-    if smooth is not None:
-        from dirax.tune.variants import read_variant_file
-
-        data = read_variant_file(smooth)
-    if _is_scene(spec):
-        scene = (data or {}).get("scene") or {}
-        if scene and scene.get("name") != spec:
-            raise DiraxError(
-                f"{smooth} was tuned for the scene {scene.get('name')!r}, not {spec!r}"
-            )
-        size = (data or {}).get("size")
-        program = _scenes().scene(
-            spec,
-            geometry=scene.get("geometry", "plane"),
-            parallax=scene.get("parallax", "none"),
-            size=tuple(size) if isinstance(size, list) and len(size) == 2 else None,
-        )
-    else:
-        program = load_program(spec)
-    if data is None:
-        return program, program
-    from dirax.smoothing import smooth as smooth_program
-    from dirax.tune.variants import Space, variant_from_json
-
-    space = Space.of(program)
-    variant = variant_from_json(space, data, smooth)
-    sigma = data.get("sigma", 0.5)
-    if isinstance(sigma, bool) or not isinstance(sigma, int | float) or not sigma > 0:
-        raise DiraxError(f'{smooth}: "sigma" must be a positive number, got {sigma!r}')
-    return program, smooth_program(program, float(sigma), "none", space.node_rules(variant))
+__all__ = ["add_parser", "cmd_smooth"]

@@ -1,10 +1,13 @@
 """The `dirax view` command: a local page to edit a program's parameters and animate it.
 
-Part of the command line (`dirax.cli` registers the parser with `add_view_parsers`); SOURCE is
-read as `dirax export` reads it, the server is `dirax.view.server`. Serves until Ctrl-C.
+Part of the command line (`dirax.cli.main` registers `add_parser`); SOURCE is read as
+`dirax export` reads it (`dirax.loader.load_source`), the server is `dirax.view.server`.
+Serves until Ctrl-C.
 """
 
 from __future__ import annotations
+
+from dirax.cli.args import SOURCE_HELP, add_program_argument
 
 
 def _open_browser(url: str, out) -> None:
@@ -42,7 +45,8 @@ def cmd_view(args, out) -> int:
     return 0
 
 
-def add_view_parsers(sub) -> None:
+def add_parser(sub) -> None:
+    """Register `dirax view` on an argparse subparsers object."""
     p = sub.add_parser(
         "view",
         help="open a local page that renders SOURCE with sliders for its parameters",
@@ -52,11 +56,7 @@ def add_view_parsers(sub) -> None:
         "params.json. SOURCE is a fit result folder (saves to its params.json), a built-in "
         "name or a shader file (saves to --save, default ./params.json).",
     )
-    p.add_argument(
-        "source",
-        metavar="SOURCE",
-        help="a fit result folder (dirax fit --out), a built-in name or path/to/file.py[:NAME]",
-    )
+    p.add_argument("source", metavar="SOURCE", help=SOURCE_HELP)
     p.add_argument(
         "--port",
         type=int,
@@ -70,9 +70,8 @@ def add_view_parsers(sub) -> None:
         help="where Save writes the parameters (default: the fit folder's params.json, "
         "else ./params.json)",
     )
-    p.add_argument(
-        "--program",
-        metavar="SHADER",
-        help="the program of a fit result folder, when summary.json does not name a built-in",
-    )
+    add_program_argument(p)
     p.set_defaults(run=cmd_view)
+
+
+__all__ = ["add_parser", "cmd_view"]

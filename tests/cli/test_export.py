@@ -11,7 +11,7 @@ import subprocess
 
 import pytest
 
-from dirax.cli_export import add_export_parsers
+from dirax.cli.export import add_parser as add_export_parsers
 from dirax.errors import DiraxError, ParamError, ProgramLoadError
 from dirax.shaders import BUILTINS
 
@@ -149,7 +149,7 @@ def test_exported_file_compiles(tmp_path, name):
 
 
 def test_export_gif_needs_a_sequence_folder(tmp_path, capsys):
-    from dirax.cli import main
+    from dirax.cli.main import main
 
     assert main(["export", str(tmp_path), "--gif", "-o", str(tmp_path / "a.gif")]) == 2
     assert "sequence.json" in capsys.readouterr().err

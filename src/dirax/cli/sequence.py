@@ -1,6 +1,6 @@
 """The `dirax fit-sequence` and `dirax animate` commands: argument parsing and printing only.
 
-Part of the command line (`dirax.cli` registers these parsers with `add_sequence_parsers`);
+Part of the command line (`dirax.cli.main` registers both with `add_parser`);
 the work is done by `dirax.optimize.sequence.fit_sequence` and `dirax.optimize.animate`.
 """
 
@@ -8,15 +8,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from dirax.cli.args import optional_size
 from dirax.errors import DiraxError
 
 SHADERS = ("rope",)  # the families fit-sequence can grow keyframe by keyframe
-
-
-def _size(text):
-    from dirax.cli import parse_size
-
-    return parse_size(text)
 
 
 def cmd_fit_sequence(args, out) -> int:
@@ -31,7 +26,7 @@ def cmd_fit_sequence(args, out) -> int:
     result = fit_sequence(
         args.targets,
         out=out_dir,
-        size=_size(args.size) if args.size else None,
+        size=optional_size(args.size),
         restarts=args.restarts,
         iters=args.iters,
         seed=args.seed,
@@ -72,13 +67,14 @@ def cmd_animate(args, out) -> int:
         path,
         fps=args.fps,
         frames_per_key=args.frames_per_key,
-        size=_size(args.size) if args.size else None,
+        size=optional_size(args.size),
     )
     print(f"wrote {written}", file=out)
     return 0
 
 
-def add_sequence_parsers(sub) -> None:
+def add_parser(sub) -> None:
+    """Register `dirax fit-sequence` and `dirax animate` on an argparse subparsers object."""
     p = sub.add_parser(
         "fit-sequence",
         help="fit a rope shader to animation keyframes, in order",
@@ -130,3 +126,6 @@ def add_sequence_parsers(sub) -> None:
     )
     a.add_argument("--size", metavar="WxH", help="frame size (default: the fit size)")
     a.set_defaults(run=cmd_animate)
+
+
+__all__ = ["SHADERS", "add_parser", "cmd_animate", "cmd_fit_sequence"]

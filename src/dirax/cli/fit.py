@@ -1,7 +1,8 @@
-"""The `dirax fit` and `dirax compare` commands: argument parsing and printing only.
+"""The `dirax fit` command: argument parsing and printing only.
 
-Part of the command line (`dirax.cli` registers these parsers); the work is done by
-`dirax.optimize.session.fit` and `dirax.optimize.compare`.
+Part of the command line (`dirax.cli.main` registers `add_parser`); the work is done by
+`dirax.optimize.session.fit`. The arguments it shares with `dirax compare` are
+`dirax.cli.args.add_target_arguments`.
 """
 
 from __future__ import annotations
@@ -9,17 +10,10 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from dirax.cli.args import EXIT_INTERRUPTED, add_target_arguments, optional_size
 from dirax.errors import DiraxError
 from dirax.loader import load_program
 from dirax.optimize.fit import METHODS, psnr_of_mse
-
-EXIT_INTERRUPTED = 130
-
-
-def parse_size(text):
-    from dirax.cli import parse_size as parse
-
-    return parse(text)
 
 
 def _seconds(value) -> str:
@@ -62,7 +56,7 @@ def cmd_fit(args, out) -> int:
         result = fit(
             program,
             args.target,
-            size=parse_size(args.size) if args.size else None,
+            size=optional_size(args.size),
             restarts=args.restarts,
             iters=args.iters,
             seed=args.seed,
@@ -82,28 +76,8 @@ def cmd_fit(args, out) -> int:
     return 0
 
 
-def add_target_arguments(p, default_out: str, iters_help: str) -> None:
-    """The arguments `dirax fit` and `dirax compare` share: shader, target, out, size,
-    iterations, restarts and seed."""
-    p.add_argument("shader", metavar="SHADER", help="a built-in name or path/to/file.py[:NAME]")
-    p.add_argument("--target", required=True, help="the image to match (PNG or JPEG)")
-    p.add_argument("--out", help=f"output directory (default: {default_out})")
-    p.add_argument(
-        "--size", metavar="WxH", help="render size (default: the target's, at most 480 wide)"
-    )
-    p.add_argument("--iters", type=int, default=2000, help=f"{iters_help} (default 2000)")
-    p.add_argument(
-        "--restarts",
-        type=int,
-        default=16,
-        help="random initialisations, run as one batch (default 16)",
-    )
-    p.add_argument(
-        "--seed", type=int, default=0, help="seed of initialisations and noise (default 0)"
-    )
-
-
-def add_fit_parsers(sub) -> None:
+def add_parser(sub) -> None:
+    """Register `dirax fit` on an argparse subparsers object."""
     p = sub.add_parser(
         "fit",
         help="fit a shader's parameters to a target image",
@@ -135,3 +109,6 @@ def add_fit_parsers(sub) -> None:
     p.add_argument("--resume", metavar="DIR", help="continue the fit checkpointed in DIR")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=cmd_fit)
+
+
+__all__ = ["add_parser", "cmd_fit", "print_fit"]

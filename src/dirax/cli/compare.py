@@ -1,6 +1,6 @@
 """The `dirax compare` command: argument parsing and printing only.
 
-Part of the command line (`dirax.cli` registers `add_compare_parsers`); the work is done by
+Part of the command line (`dirax.cli.main` registers `add_parser`); the work is done by
 `dirax.optimize.compare.compare`, which writes table.md, convergence.png, compare.json and a
 folder per method; this module prints the table and where the files went.
 """
@@ -9,14 +9,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from dirax.cli_fit import add_target_arguments
+from dirax.cli.args import EXIT_INTERRUPTED, add_target_arguments, optional_size
 from dirax.loader import load_program
-
-EXIT_INTERRUPTED = 130
 
 
 def cmd_compare(args, out) -> int:
-    from dirax.cli import parse_size
     from dirax.optimize.compare import CompareInterrupted, compare, markdown_table
 
     program = load_program(args.shader)
@@ -24,7 +21,7 @@ def cmd_compare(args, out) -> int:
         result = compare(
             program,
             args.target,
-            size=parse_size(args.size) if args.size else None,
+            size=optional_size(args.size),
             restarts=args.restarts,
             iters=args.iters,
             seed=args.seed,
@@ -43,7 +40,7 @@ def cmd_compare(args, out) -> int:
     return 0
 
 
-def add_compare_parsers(sub) -> None:
+def add_parser(sub) -> None:
     """Register `dirax compare` on an argparse subparsers object."""
     from dirax.optimize.compare import DEFAULT_BUDGET_FACTOR, METHODS
 
@@ -75,4 +72,4 @@ def add_compare_parsers(sub) -> None:
     p.set_defaults(run=cmd_compare)
 
 
-__all__ = ["add_compare_parsers", "cmd_compare"]
+__all__ = ["add_parser", "cmd_compare"]

@@ -1,0 +1,120 @@
+"""What the command modules share on the input side: exit codes, argument values, help texts.
+
+Part of the command line (`dirax.cli`): every command module imports this one (and
+`dirax.cli.output`), never `dirax.cli.main` nor another command module, so the CLI has no
+import circle. Here lives the one `parse_size`, the one `read_params` (defined in
+`dirax.loader`, which `dirax.view` uses too, and exported from here), the one exit-code
+table, and the `add_argument` calls that several commands repeat word for word.
+"""
+
+from __future__ import annotations
+
+import re
+
+from dirax.errors import DiraxError
+from dirax.loader import read_params
+
+# exit statuses of `dirax`: 0 done, 2 a DiraxError or a failed write (or an argparse usage
+# error), 130 a fit or comparison stopped by Ctrl-C (its checkpoint kept), as a shell reports
+# a SIGINT
+EXIT_OK = 0
+EXIT_ERROR = 2
+EXIT_INTERRUPTED = 130
+
+SPEC_HELP = "a built-in name (see `dirax list`), path/to/file.py, or path/to/file.py:NAME"
+SHADER_HELP = "a built-in name or path/to/file.py[:NAME]"
+SOURCE_HELP = "a fit result folder (dirax fit --out), a built-in name or path/to/file.py[:NAME]"
+BACKENDS = ("jax", "numpy")
+
+_SIZE = re.compile(r"\s*(\d+)\s*[xX]\s*(\d+)\s*")
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """'256x256' -> (256, 256); anything else is a DiraxError that shows the expected form."""
+    match = _SIZE.fullmatch(text)
+    if not match:
+        raise DiraxError(f"--size: expected WxH such as 256x256, got {text!r}")
+    w, h = int(match.group(1)), int(match.group(2))
+    if w < 1 or h < 1:
+        raise DiraxError(f"--size: width and height must be at least 1, got {text!r}")
+    return w, h
+
+
+def optional_size(text: str | None) -> tuple[int, int] | None:
+    """--size when given (parsed), else None: the command picks its own default."""
+    return parse_size(text) if text else None
+
+
+def check_seed(seed: int) -> None:
+    """dx.random seeds are 32-bit: refuse the others before anything runs."""
+    if not 0 <= seed < 2**32:
+        raise DiraxError(f"--seed: expected an integer in [0, 2**32), got {seed}")
+
+
+def scenes_module():
+    """`dirax.scenes`, or None where it cannot be imported."""
+    try:
+        from dirax import scenes
+    except ImportError:
+        return None
+    return scenes
+
+
+def is_scene(name: str) -> bool:
+    """Whether NAME is a scene of `dirax.scenes` (built with geometry and parallax options)."""
+    scenes = scenes_module()
+    return scenes is not None and name in scenes.SHADER_NAMES
+
+
+def add_backend_argument(p) -> None:
+    p.add_argument("--backend", choices=BACKENDS, default="jax", help="backend (default: jax)")
+
+
+def add_program_argument(p) -> None:
+    """--program of `dirax export` and `dirax view`: the program of a fit result folder."""
+    p.add_argument(
+        "--program",
+        metavar="SHADER",
+        help="the program of a fit result folder, when summary.json does not name a built-in",
+    )
+
+
+def add_target_arguments(p, default_out: str, iters_help: str) -> None:
+    """The arguments `dirax fit` and `dirax compare` share: shader, target, out, size,
+    iterations, restarts and seed."""
+    p.add_argument("shader", metavar="SHADER", help=SHADER_HELP)
+    p.add_argument("--target", required=True, help="the image to match (PNG or JPEG)")
+    p.add_argument("--out", help=f"output directory (default: {default_out})")
+    p.add_argument(
+        "--size", metavar="WxH", help="render size (default: the target's, at most 480 wide)"
+    )
+    p.add_argument("--iters", type=int, default=2000, help=f"{iters_help} (default 2000)")
+    p.add_argument(
+        "--restarts",
+        type=int,
+        default=16,
+        help="random initialisations, run as one batch (default 16)",
+    )
+    p.add_argument(
+        "--seed", type=int, default=0, help="seed of initialisations and noise (default 0)"
+    )
+
+
+__all__ = [
+    "BACKENDS",
+    "EXIT_ERROR",
+    "EXIT_INTERRUPTED",
+    "EXIT_OK",
+    "SHADER_HELP",
+    "SOURCE_HELP",
+    "SPEC_HELP",
+    "add_backend_argument",
+    "add_program_argument",
+    "add_target_arguments",
+    "check_seed",
+    "is_scene",
+    "optional_size",
+    "parse_size",
+    "read_params",
+    "scenes_module",
+]
