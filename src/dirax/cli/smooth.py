@@ -14,11 +14,8 @@ from dirax.errors import DiraxError
 from dirax.scenes import GEOMETRIES, PARALLAX
 
 
-def cmd_smooth(args, out) -> int:
-    from dirax.tune import tune_smoothing
-    from dirax.tune.api import SUPERSAMPLING_COUNTS, parse_budget
-
-    budget = parse_budget(args.tune)
+def _check_options(args) -> None:
+    """Refuse options that cannot work before the (minutes-long) search starts."""
     if not is_scene(args.shader) and (args.geometry != "plane" or args.parallax != "none"):
         raise DiraxError(
             f"--geometry and --parallax apply to the scenes of dirax.scenes; {args.shader!r} "
@@ -36,6 +33,14 @@ def cmd_smooth(args, out) -> int:
     if args.population < 2:
         raise DiraxError(f"--population must be at least 2, got {args.population}")
     check_seed(args.seed)
+
+
+def cmd_smooth(args, out) -> int:
+    from dirax.tune import tune_smoothing
+    from dirax.tune.api import SUPERSAMPLING_COUNTS, parse_budget
+
+    budget = parse_budget(args.tune)
+    _check_options(args)
     target = args.out or f"out/{args.shader.replace('/', '_')}_smooth"
     folder = Path(target)
     if folder.exists() and not folder.is_dir():
