@@ -84,8 +84,6 @@ ALLOWED = {
     "declares the default size on the program (`dx.program(..., size=...)`)",
     ("dirax.loader", "dirax.shaders"): "the loader looks built-in names up in shaders.BUILTINS "
     "(api -> apps): a registry the shaders fill, or the loader moving up, would remove it",
-    ("dirax.view.session", "dirax.cli_export"): "view imports cli_export.load_source; issue 13 "
-    "item 4 moves load_source to loader.py",
     ("dirax.smoothing", "transforms+backends"): "smoothing runs smooth_transform and the NumPy "
     "interpreter itself: its own compile path (issue 13 item 1)",
 }

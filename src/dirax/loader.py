@@ -22,9 +22,10 @@ import traceback
 from pathlib import Path
 
 from dirax.errors import DiraxError, ParamError, ProgramLoadError
-from dirax.optimize.report import REMOVED_KEY
 from dirax.program import Program
 from dirax.shaders import BUILTINS
+
+REMOVED_KEY = "$removed"  # params.json: components pruned away (dirax render honours it)
 
 _JSON_KINDS = {
     list: "an array",

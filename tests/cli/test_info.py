@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from dirax.cli.main import main
-from dirax.compile import TRANSFORMS, compile_graph
+from dirax.compile import PASSES, TRANSFORMS, compile_graph
 from dirax.ir.printer import dump
 from dirax.shaders import BUILTINS
 from tests.cli.running import run
@@ -61,6 +61,6 @@ def test_info_dump_after_an_unknown_pass_names_the_passes(capsys):
     out, err = capsys.readouterr()
     assert out == ""  # refused before anything is printed
     assert err.startswith("dirax: error: --dump-after: unknown pass 'adjoint'; the passes are: ")
-    for name in ("trace", *TRANSFORMS):
+    for name in PASSES:
         assert name in err
     assert "Traceback" not in err

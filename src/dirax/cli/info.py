@@ -2,7 +2,7 @@
 
 Part of the command line (`dirax.cli.main` registers `add_parser`); the facts come from
 `Program.info()`. `--dump` prints the traced IR, `--dump-after PASS` the IR after one pass of
-`dirax.compile.compile_graph` (the trace, or a transform of `dirax.compile.TRANSFORMS`), so
+`dirax.compile.compile_graph` (any name of `dirax.compile.PASSES`), so
 the pipeline can be watched one pass at a time.
 """
 
@@ -14,8 +14,6 @@ from dirax.errors import DiraxError
 from dirax.loader import load_program
 from dirax.shaders import default_size
 
-TRACE = "trace"  # the pass that builds the graph; every transform runs after it
-
 
 def _fmt_value(value, collapse: bool = False) -> str:
     if isinstance(value, tuple) and collapse and len(set(value)) == 1:
@@ -26,10 +24,10 @@ def _fmt_value(value, collapse: bool = False) -> str:
 
 
 def pass_names() -> tuple[str, ...]:
-    """The passes --dump-after can show: the trace, then each transform compile_graph runs."""
-    from dirax.compile import TRANSFORMS
+    """The passes --dump-after can show: the compile path's own list, in pipeline order."""
+    from dirax.compile import PASSES
 
-    return (TRACE, *(name for name in TRANSFORMS if name != TRACE))
+    return PASSES
 
 
 def check_pass(name: str) -> None:
@@ -74,7 +72,7 @@ def _print_ir(program, dump: bool, dump_after: str | None, out) -> None:
     if dump:
         print(dump_text(compile_graph(program)), file=out)
     if dump_after is not None:
-        graph = compile_graph(program, None if dump_after == TRACE else dump_after)
+        graph = compile_graph(program, dump_after)
         print(f"--- IR after {dump_after} ---\n{dump_text(graph)}", file=out)
 
 

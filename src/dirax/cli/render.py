@@ -20,8 +20,7 @@ from dirax.cli.args import (
 )
 from dirax.cli.output import png_output_path, save_png
 from dirax.errors import DiraxError, ParamError
-from dirax.loader import load_program
-from dirax.optimize.report import REMOVED_KEY
+from dirax.loader import REMOVED_KEY, load_program
 from dirax.optimize.space import resampled
 from dirax.shaders import default_size
 

@@ -13,9 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from dirax.loader import REMOVED_KEY
 from dirax.optimize.images import save_png
-
-REMOVED_KEY = "$removed"  # params.json: components pruned away (dirax render honours it)
 
 
 def _atomic_text(path: Path, text: str) -> None:
