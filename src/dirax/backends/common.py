@@ -18,7 +18,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from dirax.errors import UnsupportedOpError, warn_user
-from dirax.ir.graph import Graph
+from dirax.ir.graph import Graph, sums_of
 from dirax.ir.node import Node
 from dirax.ir.ops import DType, Op
 
@@ -144,9 +144,10 @@ class Evaluation:
 
 def output_roles(graph: Graph) -> tuple[list[int], list[int], tuple[int, ...]]:
     """Indices of field outputs, of summed outputs, and the padding of the summed region."""
-    summed = list(graph.meta.get("sum_outputs", ()))
+    sums = sums_of(graph)
+    summed = list(sums.outputs)
     fields = [i for i in range(len(graph.outputs)) if i not in summed]
-    pad = tuple(graph.meta.get("sum_pad", (0,) * len(graph.axes)))
+    pad = sums.pad
     return fields, summed, pad
 
 

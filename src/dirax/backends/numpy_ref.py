@@ -144,8 +144,8 @@ def evaluate(
     """Evaluate `graph` over a grid of `shape` samples (axis order), tile by tile, in `dtype`
     (float32 when None; float64 for reference values).
 
-    Summed outputs (graph.meta["sum_outputs"]) are added up over the grid padded by
-    graph.meta["sum_pad"]; the others come back as arrays of the grid's array shape.
+    Summed outputs (graph.record.sums.outputs) are added up over the grid padded by
+    graph.record.sums.pad; the others come back as arrays of the grid's array shape.
     """
     dtype = np.dtype(np.float32 if dtype is None else dtype)
     grid = Grid(tuple(shape))

@@ -59,7 +59,7 @@ def lower(graph: Graph, shape: tuple[int, ...], tile_samples: int | None = None)
     `params` maps each parameter name to an array of its components, `inputs` each INPUT name
     to a field over the grid (array layout), `seed` is the RANDOM seed. `fields` is one array
     (field outputs, *grid array shape) and `sums` one vector (the summed outputs, added up over
-    the grid padded by graph.meta["sum_pad"]); either is None when the graph has none.
+    the grid padded by graph.record.sums.pad); either is None when the graph has none.
 
     A summed Aδ graph with a flip-free record gets the sparse lowering (`sparse.lower_sparse`);
     every other graph, and the parts of the sparse one, the dense tiled lowering (`lower_dense`).

@@ -22,7 +22,7 @@ from dirax.analysis import stencil_radius
 from dirax.backends.common import check_supported, output_roles, run_graph
 from dirax.backends.grid import Grid, plan_tile_shape
 from dirax.backends.jax.lowering import LOWERING, SUPPORTED, barriers_for
-from dirax.ir.graph import Graph
+from dirax.ir.graph import Graph, sums_of
 from dirax.ir.node import Node
 from dirax.ir.ops import DType
 from dirax.ir.semantics import hash_uniform
@@ -46,7 +46,7 @@ def auto_tile_samples(graph: Graph) -> int:
     for graphs with many summed outputs."""
     if len(graph.nodes) >= LARGE_GRAPH_NODES:
         return LARGE_GRAPH_TILE_SAMPLES
-    if len(graph.meta.get("sum_outputs", ())) >= MANY_SUMS:
+    if len(sums_of(graph).outputs) >= MANY_SUMS:
         return MANY_SUMS_TILE_SAMPLES
     return DEFAULT_TILE_SAMPLES
 
