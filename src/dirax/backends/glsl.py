@@ -255,6 +255,8 @@ def _leaf(node: Node, param_ref: Callable[[str, int], str]) -> str:
 
 
 def _where(node: Node) -> str:
-    name = node.loc.file.replace("\\", "/").rsplit("/", 1)[-1]
-    text = " ".join(f"{name}:{node.loc.line}".split())  # one line of ASCII, as WebGL wants
+    loc = node.loc
+    assert loc is not None  # printed only for nodes that carry a location
+    name = loc.file.replace("\\", "/").rsplit("/", 1)[-1]
+    text = " ".join(f"{name}:{loc.line}".split())  # one line of ASCII, as WebGL wants
     return text.encode("ascii", "backslashreplace").decode("ascii")

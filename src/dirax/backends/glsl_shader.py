@@ -208,7 +208,8 @@ def print_shader(
     head.append(f"const vec2 DX_LAYOUT = vec2({float_literal(w0)}, {float_literal(h0)});")
     if body.uses_random:
         head.append(f"const highp uint DX_SEED = {int(seed)}u;  // the seed of dx.random")
-    decls, timing = [], None
+    decls: list[str] = []
+    timing = None
     if keyframes is not None:
         decls, timing = keyframe_parts(params, keyframes)
     for s in params if keyframes is None else ():
@@ -216,8 +217,7 @@ def print_shader(
             value = s.literal(values[s.spec.name])
             decls.append(f"const {s.type} {s.name}{s.array} = {value};  {s.comment()}")
         else:
-            value = values[s.spec.name]
-            decls.append(f"uniform {s.type} {s.name}{s.array};  {s.comment(value)}")
+            decls.append(f"uniform {s.type} {s.name}{s.array};  {s.comment(values[s.spec.name])}")
     program = [
         "// the program, evaluated at one pixel",
         "vec4 dx_program(vec2 pos" + (", highp uvec2 index" if body.uses_random else "") + ") {",

@@ -21,10 +21,10 @@ class Grid:
     """`shape` samples per axis (axis order), starting at integer index `origin` per axis."""
 
     shape: tuple[int, ...]
-    origin: tuple[int, ...] | None = None
+    origin: tuple[int, ...] = ()  # left out: index 0 on every axis
 
     def __post_init__(self):
-        if self.origin is None:
+        if not self.origin:
             object.__setattr__(self, "origin", (0,) * len(self.shape))
 
     @property
