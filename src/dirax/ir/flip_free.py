@@ -1,6 +1,6 @@
 """A gradient graph's flip-free twin: a cheaper graph with the same values wherever no jump is
 sampled. A record in `graph.record.flip_free`, given to the Aδ graph when the Aδ transform
-builds it, read by the JAX backend (`backends.jax_sparse`).
+builds it, read by the JAX backend (`backends.jax.sparse`).
 
 The Aδ graph (ch. 2) differs from plain AD only through its jump terms, and every jump term is
 gated by a select condition that flips between a sample and a neighbour of its kernels. When no
