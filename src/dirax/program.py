@@ -1,10 +1,14 @@
-"""`@dx.program` and the `Program` a user calls: render, vjp, info, without.
+"""`@dx.program` and the `Program` a user calls: render, vjp, info, derive, without.
 
 Sits on top of the pipeline: it asks `compile.compile_graph` for the IR and hands it to a
 backend. Tracing itself lives in `dsl.program`; gradient methods in `gradients`.
 """
 
 from __future__ import annotations
+
+import dataclasses
+from functools import cached_property
+from typing import Protocol
 
 import numpy as np
 
@@ -13,8 +17,19 @@ from dirax.analysis import analyze, dirac_params
 from dirax.backends import get_backend
 from dirax.compile import compile_graph
 from dirax.dsl.params import Param, resolve
-from dirax.dsl.program import ProgramDef
+from dirax.dsl.program import ProgramDef, checked_size
 from dirax.errors import DiraxError, ParamError, check_seed
+from dirax.ir.graph import Graph, ParamSpec
+from dirax.transforms.random_variables import RandomVariables
+from dirax.transforms.resample import Resample
+
+
+class Step(Protocol):
+    """A pass a derived program applies to its trace, and the parameters it adds."""
+
+    params: tuple[ParamSpec, ...]
+
+    def apply(self, graph: Graph) -> Graph: ...
 
 
 def _grid_shape(program: ProgramDef, width, height, shape) -> tuple[int, ...]:
@@ -64,12 +79,70 @@ def stack_channels(fields: list[np.ndarray], channels: int) -> np.ndarray:
     return fields[0] if channels == 0 else np.stack(fields, axis=-1)
 
 
-# attributes a shader may attach to its program; `without` copies them to the reduced program
-_CARRIED_ATTRIBUTES = ("default_size", "init_ranges", "param_scales")
-
-
 class Program(ProgramDef):
-    """A traced-on-demand dirax program. Create one with the `@dx.program(...)` decorator."""
+    """A traced-on-demand dirax program. Create one with the `@dx.program(...)` decorator.
+
+    A program derived from another (`derive`: resampled, with random variables, with
+    components removed) keeps its function and declarations and records the IR passes it
+    applies to the trace (`passes`); derived programs with the same removed components share
+    one trace.
+    """
+
+    def __init__(
+        self,
+        fn,
+        params: dict[str, Param] | None,
+        axes: tuple[str, ...],
+        name: str,
+        removed=frozenset(),
+        *,
+        size=None,
+        raymarch_params=(),
+        passes: tuple[Step, ...] = (),
+    ):
+        super().__init__(
+            fn, params, axes, name, removed, size=size, raymarch_params=raymarch_params
+        )
+        self.passes = tuple(passes)
+        self.params = (*self.params, *(spec for step in self.passes for spec in step.params))
+        # whose trace the passes start from: a program with the declared parameters only
+        self.trace_owner: Program = (
+            Program(fn, params, axes, name, removed, size=size, raymarch_params=raymarch_params)
+            if self.passes
+            else self
+        )
+
+    @cached_property
+    def graph(self) -> Graph:
+        """The trace after this program's passes (the trace itself for a declared program)."""
+        graph = self.trace_owner.traced
+        for step in self.passes:
+            graph = step.apply(graph)
+        return graph if graph.name == self.name else dataclasses.replace(graph, name=self.name)
+
+    @property
+    def noisy(self) -> dict[str, tuple[int, ...]]:
+        """The parameter components that random variables perturb, by name ({} if none)."""
+        out: dict[str, tuple[int, ...]] = {}
+        for step in self.passes:
+            if isinstance(step, RandomVariables):
+                out.update(step.noisy)
+        return out
+
+    def derive(self, *, removed=(), size=None, random_variables=None) -> Program:
+        """A new program: this one with the components `removed` removed as well (re-traced),
+        then drawn over its layout on a grid of `size` = (width, height) samples (the
+        `transforms.resample` pass; this program itself when the size is its own), then with
+        the `random_variables` pass (a `transforms.random_variables.RandomVariables`; the name
+        gains "+rv"). Declarations, layout and earlier passes carry over."""
+        out = self
+        if removed:
+            out = out._without_components(removed)
+        if size is not None:
+            out = out._resampled(tuple(size))
+        if random_variables is not None:
+            out = out._with_step(random_variables, name=f"{out.name}+rv")
+        return out
 
     def without(self, names) -> Program:
         """A new program with the components `names` (one name or several) removed as well.
@@ -77,7 +150,10 @@ class Program(ProgramDef):
         Components are declared with `dx.eliminate_if_unused`; a removed one takes its fallback,
         so its nodes leave the graph. Parameters stay declared (the removed ones go unused).
         """
-        names = frozenset((names,) if isinstance(names, str) else names)
+        return self.derive(removed=(names,) if isinstance(names, str) else names)
+
+    def _without_components(self, names) -> Program:
+        names = frozenset(names)
         known = self.components
         unknown = sorted((n for n in names if n not in known), key=repr)
         if unknown:
@@ -86,11 +162,37 @@ class Program(ProgramDef):
                 f"program {self.name!r} has no component {', '.join(map(repr, unknown))}; "
                 f"its components are: {listing}"
             )
-        declarations = {s.name: Param(s.default, s.lo, s.hi, s.is_vector) for s in self.params}
-        out = Program(self.fn, declarations, self.axes, self.name, removed=self.removed | names)
-        for attr in _CARRIED_ATTRIBUTES:
-            if hasattr(self, attr):
-                setattr(out, attr, getattr(self, attr))
+        # a new trace (removal is a choice made while tracing), the same passes on top of it
+        source = self.trace_owner._copy(removed=self.removed | names)
+        return self._copy(removed=source.removed, trace_owner=source) if self.passes else source
+
+    def _resampled(self, size: tuple[int, int]) -> Program:
+        if len(self.axes) != 2:
+            raise DiraxError(f"program {self.name!r} has axes {self.axes}; resampling needs x, y")
+        (w0, h0), (width, height) = self.default_size, checked_size(size, self.name)
+        if (w0, h0) == (width, height):
+            return self
+        return self._with_step(Resample((w0 / width, h0 / height)), size=(width, height))
+
+    def _with_step(self, step: Step, name=None, size=None) -> Program:
+        passes = (*self.passes, step)
+        return self._copy(name=name, size=size, passes=passes, trace_owner=self.trace_owner)
+
+    def _copy(self, *, removed=None, name=None, size=None, passes=None, trace_owner=None):
+        """A Program like this one with the changes given; its own trace unless
+        `trace_owner` (a program without passes) lends one."""
+        out = Program(
+            self.fn,
+            self.declarations,
+            self.axes,
+            name or self.name,
+            self.removed if removed is None else removed,
+            size=size or self.size,
+            raymarch_params=self.raymarch_params,
+            passes=self.passes if passes is None else passes,
+        )
+        if trace_owner is not None:
+            out.trace_owner = trace_owner
         return out
 
     def evaluate(self, shape, params=None, backend="jax", seed=0, check=False, dtype=None):
@@ -198,16 +300,33 @@ class Program(ProgramDef):
         }
 
 
-def program(params: dict[str, Param] | None = None, axes=("x", "y"), name: str | None = None):
+def program(
+    params: dict[str, Param] | None = None,
+    axes=("x", "y"),
+    name: str | None = None,
+    *,
+    size=None,
+    raymarch_params=(),
+):
     """Declare a dirax program: `@dx.program(params={...}, axes=("x", "y"))` over `fn(x, y, p)`.
 
     The function receives one traced value per axis and `p`, whose attributes are the
     parameters (scalars, or vectors for tuple defaults). It returns a scalar or a vec2/3/4.
+    `size=(width, height)` declares the layout its defaults are drawn for (else
+    `DEFAULT_SIZE`); `raymarch_params` names the parameters a `dx.raymarch` loop depends on,
+    which random variables leave alone.
     """
     if callable(params) and not isinstance(params, dict):
         return Program(params, None, tuple(axes), params.__name__)  # bare @dx.program
 
     def decorate(fn) -> Program:
-        return Program(fn, params, tuple(axes), name or fn.__name__)
+        return Program(
+            fn,
+            params,
+            tuple(axes),
+            name or fn.__name__,
+            size=size,
+            raymarch_params=raymarch_params,
+        )
 
     return decorate

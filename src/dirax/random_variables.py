@@ -9,10 +9,12 @@ every sample, by
     theta_i(sample) = theta_i + s_i * range_i * (U_i(sample) - 1/2),   U_i ~ U[0, 1),
 
 with one learnable scale s_i per component, declared as a new parameter `<name>__scale` (same
-shape as the parameter). range_i is the parameter's scale (`param_scale`: the program's
-`param_scales`, else the declared hi - lo). Because the noise varies per sample, it also counts
-as a sampling dimension for Aδ (neighbour values differ), so the rules stay unchanged;
-gradients flow to the scales like to any parameter. The noise is a fixed function of (sample,
+shape as the parameter). range_i is the parameter's scale (`param_scale`: its declared
+`dx.param(scale=)`, else the declared hi - lo). The substitution is an IR pass
+(`dirax.transforms.random_variables`) that `Program.derive` applies to the program's trace.
+Because the noise varies per sample, it also counts as a sampling dimension for Aδ (neighbour
+values differ), so the rules stay unchanged; gradients flow to the scales like to any
+parameter. The noise is a fixed function of (sample,
 stream, seed): pass a new `seed` per iteration to redraw it, the same seed to reproduce it. Set
 every scale to 0 to render the clean program.
 
@@ -26,16 +28,14 @@ excluded automatically (`dirax.raymarching.loop_params`), besides any named in `
 from __future__ import annotations
 
 import math
-from types import SimpleNamespace
 
 from dirax.analysis import dirac_params
-from dirax.dsl.functions import RESERVED_STREAMS, random
+from dirax.dsl.functions import RESERVED_STREAMS
 from dirax.dsl.params import param
-from dirax.dsl.values import Vec
 from dirax.errors import ParamError
 from dirax.program import Program
+from dirax.transforms.random_variables import SCALE_SUFFIX, Jittered, RandomVariables
 
-SCALE_SUFFIX = "__scale"
 FIRST_STREAM = RESERVED_STREAMS  # random streams of the jitter, clear of the program's own
 
 
@@ -43,15 +43,11 @@ def _span(lo: float, hi: float) -> float:
     return hi - lo if math.isfinite(hi - lo) and hi > lo else 1.0
 
 
-# attributes a program may carry that describe its parameters; derived programs keep them
-PARAM_ATTRIBUTES = ("default_size", "init_ranges", "param_scales")
-
-
-def param_scale(program, name: str, lo: float, hi: float) -> float:
-    """The natural scale of a parameter component: `program.param_scales[name]` when the
-    program declares one (e.g. 200 px for a ring centre whose range spans the whole image),
+def param_scale(program: Program, name: str, lo: float, hi: float) -> float:
+    """The natural scale of a parameter component: the `scale` its declaration gives (in
+    `program.param_scales`; e.g. 200 px for a ring centre whose range spans the whole image),
     else the width of its declared range hi - lo (1 when unbounded)."""
-    scales = getattr(program, "param_scales", None) or {}
+    scales = program.param_scales
     return float(scales[name]) if name in scales else _span(lo, hi)
 
 
@@ -59,7 +55,8 @@ def with_random_variables(program: Program, scale: float = 1.0, exclude=(), max_
     """A copy of `program` whose Dirac parameters jitter per sample with learnable scales.
 
     `scale` is the initial (default) value of every `<name>__scale`; `exclude` names parameters
-    that must not be perturbed (e.g. those a ray-marching loop depends on).
+    that must not be perturbed (e.g. those a ray-marching loop depends on). The copy is
+    `program.derive(random_variables=...)`: the same trace, with the jitter pass on top.
     """
     names = {p.name for p in program.params}
     unknown = [e for e in exclude if e not in names]
@@ -71,53 +68,19 @@ def with_random_variables(program: Program, scale: float = 1.0, exclude=(), max_
 
     dirac = dirac_params(program.graph)
     exclude = set(exclude) | loop_params(program.graph)
-    noisy = {
-        spec.name: [i for i in range(spec.size) if (spec.name, i) in dirac]
-        for spec in program.params
-        if spec.name not in exclude and any((spec.name, i) in dirac for i in range(spec.size))
-    }
-    specs = {s.name: s for s in program.params}
-    declarations = {}
+    components, scales, stream = [], [], FIRST_STREAM
     for spec in program.params:
-        default = spec.default if spec.is_vector else spec.default[0]
-        lo = spec.lo if spec.is_vector else spec.lo[0]
-        hi = spec.hi if spec.is_vector else spec.hi[0]
-        declarations[spec.name] = param(default, lo=lo, hi=hi)
-    for name in noisy:
-        spec = specs[name]
+        noisy = [i for i in range(spec.size) if (spec.name, i) in dirac]
+        if spec.name in exclude or not noisy:
+            continue
+        for i in noisy:  # one stream per component, in declaration order
+            span = param_scale(program, spec.name, spec.lo[i], spec.hi[i])
+            components.append(Jittered(spec.name, i, span, stream))
+            stream += 1
         init = (scale,) * spec.size if spec.is_vector else scale
-        declarations[name + SCALE_SUFFIX] = param(init, lo=0.0, hi=max_scale)
-
-    def perturbed(*args):
-        *axes, p = args
-        values, stream = {}, FIRST_STREAM
-        for name, spec in specs.items():
-            value = getattr(p, name)
-            if name in noisy:
-                s = getattr(p, name + SCALE_SUFFIX)
-                comps = list(value) if spec.is_vector else [value]
-                scales = list(s) if spec.is_vector else [s]
-                for i in noisy[name]:
-                    jitter = random(stream) - 0.5
-                    stream += 1
-                    span = param_scale(program, name, spec.lo[i], spec.hi[i])
-                    comps[i] = comps[i] + scales[i] * span * jitter
-                if spec.is_vector:
-                    value = Vec(*comps) if spec.size <= 4 else tuple(comps)
-                else:
-                    value = comps[0]
-            values[name] = value
-        return program.fn(*axes, SimpleNamespace(**values))
-
-    perturbed.__doc__ = program.__doc__
-    removed = getattr(program, "removed", frozenset())
-    out = Program(perturbed, declarations, program.axes, f"{program.name}+rv", removed=removed)
-    out.noisy = {n: tuple(ix) for n, ix in noisy.items()}
-    out.base = program
-    for attr in PARAM_ATTRIBUTES:
-        if hasattr(program, attr):
-            setattr(out, attr, getattr(program, attr))
-    return out
+        scales.append(param(init, lo=0.0, hi=max_scale).named(spec.name + SCALE_SUFFIX))
+    step = RandomVariables(tuple(components), tuple(scales))
+    return program.derive(random_variables=step)
 
 
 def clean_params(params: dict) -> dict:

@@ -107,9 +107,7 @@ class SmoothedProgram:
 
 def declared_rules(program) -> dict[int, str]:
     """The rules `program` states for its own nodes (its `smooth_rules`), {} if none."""
-    declared = getattr(program, "smooth_rules", None)
-    if declared is None:
-        return {}
+    declared = program.smooth_rules
     if not hasattr(declared, "items"):
         raise SmoothingError(
             f"program {program.name!r} has smooth_rules {declared!r}; it must map node ids "

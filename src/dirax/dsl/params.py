@@ -1,5 +1,9 @@
 """Parameter declarations (`dx.param`) and checking the values a user passes for them.
 
+A declaration may also say where a fit draws random starts (`init=(lo, hi)`) and the
+parameter's natural scale (`scale=`: the unit the optimizer normalises by and random variables
+jitter by); neither changes what the program computes.
+
 Values arrive as a dict from name to number or sequence; names left out take their defaults.
 Unknown names, wrong sizes and non-numbers are errors that say what the program declares;
 values outside the declared range only warn, since ranges guide optimizers rather than bound
@@ -8,6 +12,7 @@ the math.
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import math
 from dataclasses import dataclass
@@ -22,14 +27,28 @@ class ParamRangeWarning(UserWarning):
     """A parameter value lies outside the range its program declares."""
 
 
+Bound = float | tuple[float, ...]  # one number for every component, or one per component
+
+
 @dataclass(frozen=True)
 class Param:
-    """A declaration before it has a name: the default value and the range [lo, hi]."""
+    """A declaration before it has a name: the default value and the range [lo, hi], and the
+    fit's hints: where random starts are drawn (`init`, else the range) and the natural scale
+    (`scale`, else hi - lo)."""
 
     default: tuple[float, ...]
     lo: tuple[float, ...] | None
     hi: tuple[float, ...] | None
     is_vector: bool
+    init: tuple[Bound, Bound] | None = None
+    scale: float | None = None
+
+    def hinted(self, init=None, scale=None) -> Param:
+        """This declaration with the fit hints `init=(lo, hi)` and `scale=` (None: unchanged)."""
+        size = len(self.default)
+        init = self.init if init is None else _init_range(init, size)
+        scale = self.scale if scale is None else _scale(scale)
+        return dataclasses.replace(self, init=init, scale=scale)
 
     def named(self, name: str) -> ParamSpec:
         n = len(self.default)
@@ -51,11 +70,14 @@ def _as_floats(value, what: str) -> tuple[tuple[float, ...], bool]:
     return tuple(out), array.ndim == 1
 
 
-def param(default, lo=None, hi=None) -> Param:
+def param(default, lo=None, hi=None, *, init=None, scale=None) -> Param:
     """Declare a parameter: `dx.param(30.0, lo=5, hi=60)` or `dx.param((1, 0.3, 0.2), lo=0, hi=1)`.
 
     A tuple default makes a vector parameter (read as a `Vec` in the program). `lo`/`hi` may be
-    scalars (same for every component) or tuples of the same size.
+    scalars (same for every component) or tuples of the same size. `init=(lo, hi)` (bounds as
+    for `lo`/`hi`) is where a fit draws random starts, `scale` (> 0) the parameter's natural
+    unit for the optimizer and for random variables, e.g. 200 px for a ring centre whose range
+    spans the whole image.
     """
     values, is_vector = _as_floats(default, "a parameter default")
     if not values or len(values) > 64:
@@ -76,7 +98,30 @@ def param(default, lo=None, hi=None) -> Param:
     lo_t, hi_t = bound(lo, "lo"), bound(hi, "hi")
     if lo_t and hi_t and any(a > b for a, b in zip(lo_t, hi_t, strict=True)):
         raise ParamError(f"a parameter's lo {lo_t} exceeds its hi {hi_t}")
-    return Param(values, lo_t, hi_t, is_vector)
+    return Param(values, lo_t, hi_t, is_vector).hinted(init=init, scale=scale)
+
+
+def _init_range(init, size: int) -> tuple[Bound, Bound]:
+    """`init` = (lo, hi), each a number or `size` numbers, as floats (the shape kept)."""
+    if not isinstance(init, tuple | list) or len(init) != 2:
+        raise ParamError(f"init is a pair (lo, hi), got {init!r}")
+    bounds = []
+    for bound in init:
+        floats, is_vector = _as_floats(bound, "an init bound")
+        if is_vector and len(floats) != size:
+            raise ParamError(f"init bound {bound!r} has {len(floats)} components, not {size}")
+        bounds.append(floats if is_vector else floats[0])
+    lo, hi = (np.broadcast_to(np.asarray(b, dtype=np.float64), (size,)) for b in bounds)
+    if np.any(lo > hi):
+        raise ParamError(f"init lo {bounds[0]} exceeds its hi {bounds[1]}")
+    return bounds[0], bounds[1]
+
+
+def _scale(scale) -> float:
+    ok = isinstance(scale, int | float | np.number) and not isinstance(scale, bool)
+    if not ok or not (math.isfinite(scale) and scale > 0):
+        raise ParamError(f"a parameter's scale is a finite number > 0, got {scale!r}")
+    return float(scale)
 
 
 def resolve(

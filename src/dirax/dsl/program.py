@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import os
 import traceback
+from collections.abc import Mapping
 from functools import cached_property
-from types import SimpleNamespace
+from numbers import Integral
+from types import MappingProxyType, SimpleNamespace
 
 from dirax.dsl.params import Param
 from dirax.dsl.trace import Trace
@@ -25,6 +27,17 @@ from dirax.ir.verify import verify
 
 _DIRAX_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 _SHADER_DIR = os.path.join(_DIRAX_DIR, "shaders")
+DEFAULT_SIZE = (256, 256)  # the layout of programs that declare no size=
+
+
+def checked_size(size, program: str) -> tuple[int, int]:
+    """A declared layout size: (width, height) in positive integers."""
+    ok = isinstance(size, tuple | list) and len(size) == 2
+    if not ok or not all(
+        isinstance(v, Integral) and not isinstance(v, bool) and v > 0 for v in size
+    ):
+        raise ParamError(f"program {program!r}: size is (width, height) in pixels, got {size!r}")
+    return (int(size[0]), int(size[1]))
 
 
 def _is_user_frame(filename: str) -> bool:
@@ -33,7 +46,16 @@ def _is_user_frame(filename: str) -> bool:
 
 
 class ProgramDef:
-    """What a `@dx.program` decorator records. Subclassed by `dirax.Program`."""
+    """What a `@dx.program` decorator records. Subclassed by `dirax.Program`.
+
+    Besides the function, its axes and parameters, a program declares its layout: `size`, the
+    (width, height) its defaults are laid out for (read as `default_size`), the fit hints of
+    its parameters (`init_ranges`, `param_scales`, from `dx.param(init=, scale=)`) and
+    `raymarch_params`, the parameters a ray-marching loop depends on (random variables never
+    perturb them). `smooth_rules` are the smoothing rules it states for its own nodes.
+    """
+
+    smooth_rules: Mapping[int, str] = MappingProxyType({})  # node id -> rule (`dx.smooth`)
 
     def __init__(
         self,
@@ -42,29 +64,61 @@ class ProgramDef:
         axes: tuple[str, ...],
         name: str,
         removed=frozenset(),
+        *,
+        size=None,
+        raymarch_params=(),
     ):
         if not callable(fn):
             raise TraceError(f"@dx.program decorates a function, got {type(fn).__name__}")
         axes = tuple(axes)
         if not axes or len(set(axes)) != len(axes) or not all(isinstance(a, str) for a in axes):
             raise TraceError(f"axes must be distinct names such as ('x', 'y'), got {axes!r}")
-        specs = []
-        for key, decl in (params or {}).items():
+        declarations = dict(params or {})
+        for key, decl in declarations.items():
             if not isinstance(key, str) or not key.isidentifier():
                 raise ParamError(f"parameter names must be identifiers, got {key!r}")
             if not isinstance(decl, Param):
                 raise ParamError(f"parameter {key!r} must be declared with dx.param(...)")
-            specs.append(decl.named(key))
         removed = frozenset(removed)
         if not all(isinstance(r, str) for r in removed):
             raise TraceError(f"removed components are named by strings, got {sorted(removed)!r}")
         self.fn = fn
         self.axes = axes
         self.name = name
-        self.params: tuple[ParamSpec, ...] = tuple(specs)
+        self.declarations: dict[str, Param] = declarations
+        self.params: tuple[ParamSpec, ...] = tuple(d.named(k) for k, d in declarations.items())
         self.removed: frozenset[str] = removed
+        self.size = None if size is None else checked_size(size, name)
+        self.raymarch_params: tuple[str, ...] = self._declared_names(raymarch_params)
         self.__doc__ = fn.__doc__
         self.__wrapped__ = fn
+
+    def _declared_names(self, names) -> tuple[str, ...]:
+        names = (names,) if isinstance(names, str) else tuple(names)
+        unknown = [n for n in names if n not in self.declarations]
+        if unknown:
+            raise ParamError(f"program {self.name!r} declares no parameter {unknown}")
+        return names
+
+    @property
+    def default_size(self) -> tuple[int, int]:
+        """The (width, height) the defaults are laid out for: the declared `size`, else
+        `DEFAULT_SIZE`."""
+        return self.size if self.size is not None else DEFAULT_SIZE
+
+    @default_size.setter
+    def default_size(self, size) -> None:
+        self.size = checked_size(size, self.name)
+
+    @property
+    def init_ranges(self) -> dict:
+        """name -> (lo, hi) where random starts are drawn, for the parameters declaring one."""
+        return {k: d.init for k, d in self.declarations.items() if d.init is not None}
+
+    @property
+    def param_scales(self) -> dict[str, float]:
+        """name -> natural scale, for the parameters declaring one (`dx.param(scale=)`)."""
+        return {k: d.scale for k, d in self.declarations.items() if d.scale is not None}
 
     def __repr__(self) -> str:
         without = f" without={','.join(sorted(self.removed))}" if self.removed else ""
@@ -87,9 +141,14 @@ class ProgramDef:
         """0 for a scalar program, else the number of channels of its vector output."""
         return self.graph.meta["channels"]
 
-    @cached_property
+    @property
     def graph(self) -> Graph:
-        """The traced, verified IR of this program (traced once, then cached)."""
+        """The program's IR: its trace (`dirax.Program` adds the passes it was derived by)."""
+        return self.traced
+
+    @cached_property
+    def traced(self) -> Graph:
+        """The traced, verified IR of the function (traced once, then cached)."""
         builder = GraphBuilder()
         trace = Trace(builder, self.axes, {p.name: p for p in self.params}, removed=self.removed)
         axis_values = [Expr(builder.leaf(Op.AXIS, i), trace) for i in range(len(self.axes))]

@@ -82,7 +82,7 @@ def fit_model(program, config: FitConfig):
     view = resampled(program, config.size)
     if not config.random_variables or not dirac_params(view.graph):
         return view, view
-    exclude = tuple(getattr(program, "raymarch_params", ()))
+    exclude = program.raymarch_params
     return view, with_random_variables(view, scale=1.0, exclude=exclude)
 
 

@@ -31,14 +31,13 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 
 from dirax.dsl.functions import vec2, vec3, vec4
-from dirax.dsl.params import param
 from dirax.errors import FitError
 from dirax.optimize import rope_init, rope_layout
 from dirax.optimize.images import read_image, resize, save_png
@@ -164,21 +163,18 @@ def only(program: Program, values: dict, free) -> Program:
         if name not in free:
             v = [float(c) for c in np.atleast_1d(values[name])]
             frozen[name] = (None, vec2, vec3, vec4)[len(v) - 1](*v) if spec.is_vector else v[0]
-    declarations = {}
+    declarations = {}  # the free ones as declared (range, init, scale), defaulting to `values`
     for name in free:
-        spec, v = specs[name], np.atleast_1d(values[name]).astype(float)
-        pick = (lambda t: tuple(t)) if spec.is_vector else (lambda t: t[0])
-        declarations[name] = param(pick(v), lo=pick(spec.lo), hi=pick(spec.hi))
+        v = tuple(float(c) for c in np.atleast_1d(values[name]))
+        declarations[name] = replace(program.declarations[name], default=v)
     fn = program.fn
 
     def view(x, y, p):
         return fn(x, y, SimpleNamespace(**frozen, **{n: getattr(p, n) for n in free}))
 
-    out = Program(view, declarations, program.axes, f"{program.name}_only")
-    out.default_size = program.default_size
-    out.param_scales = {k: v for k, v in program.param_scales.items() if k in free}
-    out.init_ranges = {k: v for k, v in program.init_ranges.items() if k in free}
-    return out
+    return Program(
+        view, declarations, program.axes, f"{program.name}_only", size=program.default_size
+    )
 
 
 def with_noise(params: dict, counts, depth_scale=None) -> dict:

@@ -15,49 +15,25 @@ from dataclasses import dataclass
 import jax.numpy as jnp
 import numpy as np
 
-from dirax.dsl.params import param
 from dirax.errors import FitError
 from dirax.program import Program
-from dirax.random_variables import PARAM_ATTRIBUTES, SCALE_SUFFIX, param_scale
+from dirax.random_variables import SCALE_SUFFIX, param_scale
 
 INIT_JITTER = 0.02  # perturbation of repeated `init` starts, in normalised units (x scale)
 
 
-def layout_size(program) -> tuple[int, int]:
+def layout_size(program: Program) -> tuple[int, int]:
     """The (width, height) a program's defaults are laid out for."""
-    from dirax.shaders import default_size
-
-    return default_size(getattr(program, "base", program))
+    return program.default_size
 
 
 def resampled(program: Program, size: tuple[int, int]) -> Program:
     """`program` drawn over its own layout (`layout_size`) on a grid of `size` samples.
 
     Sample (i, j) of the new grid reads the original at ((i + 0.5) * W0 / w, (j + 0.5) * H0 /
-    h): the same picture at another resolution, parameters unchanged. Returns `program`
-    itself when the size is its own."""
-    width, height = size
-    w0, h0 = layout_size(program)
-    if (w0, h0) == (width, height):
-        return program
-    sx, sy = w0 / width, h0 / height
-    declarations = {}
-    for spec in program.params:
-        pick = (lambda t: t) if spec.is_vector else (lambda t: t[0])
-        declarations[spec.name] = param(pick(spec.default), lo=pick(spec.lo), hi=pick(spec.hi))
-    fn = program.fn
-
-    def view(x, y, p):
-        return fn(x * sx, y * sy, p)
-
-    view.__doc__ = program.__doc__
-    removed = getattr(program, "removed", frozenset())
-    out = Program(view, declarations, program.axes, program.name, removed=removed)
-    for attr in PARAM_ATTRIBUTES:
-        if hasattr(program, attr):
-            setattr(out, attr, getattr(program, attr))
-    out.default_size = (width, height)
-    return out
+    h): the same picture at another resolution, parameters unchanged (`Program.derive(size=)`,
+    the `transforms.resample` pass). Returns `program` itself when the size is its own."""
+    return program.derive(size=size)
 
 
 @dataclass(frozen=True)
@@ -97,11 +73,7 @@ class ParamSpace:
         (lo, hi), per component for vectors) where given, else the declared range; noise
         scales start at their default."""
         lo, hi = self.lo.copy(), self.hi.copy()
-        ranges = (
-            getattr(self.program, "init_ranges", None)
-            or getattr(getattr(self.program, "base", None), "init_ranges", None)
-            or {}
-        )
+        ranges = self.program.init_ranges
         for k, (name, i) in enumerate(zip(self.names, self.index, strict=True)):
             if name.endswith(SCALE_SUFFIX):
                 lo[k] = hi[k] = self.default[k]

@@ -61,10 +61,10 @@ class SceneProgram(Program):
             if (geometry, parallax) == ("plane", "none")
             else (f"{shader}.{geometry}.{parallax}")
         )
-        super().__init__(fn, {"time": dx.param(0.0, lo=0.0, hi=1.0)}, ("x", "y"), name)
+        time = {"time": dx.param(0.0, lo=0.0, hi=1.0)}
+        super().__init__(fn, time, ("x", "y"), name, size=size)
         self.marks = marks
         self.shader, self.geometry, self.parallax = shader, geometry, parallax
-        self.default_size = tuple(size)
 
     @cached_property
     def smooth_rules(self) -> dict[int, str]:

@@ -1,13 +1,15 @@
 """Built-in shader programs, one file each, on top of the pipeline (they only use `dirax`).
 
-`BUILTINS` maps each name to its `dirax.Program`; `get(name)` looks one up. A program may carry
-`default_size = (width, height)`, the size its default parameters are laid out for; the others
-are laid out for `DEFAULT_SIZE`. The seven base shaders of the ch. 5 smoothing benchmark are
-registered too, on the plane without parallax (`dirax.scenes` builds every variant).
+`BUILTINS` maps each name to its `dirax.Program`; `get(name)` looks one up. A program may
+declare `dx.program(..., size=(width, height))`, the size its default parameters are laid out
+for (its `default_size`); the others are laid out for `DEFAULT_SIZE`. The seven base shaders
+of the ch. 5 smoothing benchmark are registered too, on the plane without parallax
+(`dirax.scenes` builds every variant).
 """
 
 from __future__ import annotations
 
+from dirax.dsl.program import DEFAULT_SIZE
 from dirax.errors import ProgramLoadError
 from dirax.program import Program
 from dirax.scenes import SHADER_NAMES, scene
@@ -21,8 +23,6 @@ from dirax.shaders.rope import rope
 from dirax.shaders.siggraph_logo import siggraph_logo
 from dirax.shaders.tf_raycast import tf_raycast
 from dirax.shaders.tf_raymarch import tf_raymarch
-
-DEFAULT_SIZE = (256, 256)
 
 BUILTINS: dict[str, Program] = {
     "circle": circle,
@@ -50,7 +50,7 @@ def get(name: str) -> Program:
 
 def default_size(program: Program) -> tuple[int, int]:
     """The (width, height) a program's defaults are laid out for."""
-    return tuple(getattr(program, "default_size", DEFAULT_SIZE))
+    return program.default_size
 
 
 __all__ = [

@@ -60,7 +60,8 @@ def _declarations() -> dict:
         params[f"ring{i}_center"] = dx.param(center, lo=lo, hi=hi)
         params[f"ring{i}_radius"] = dx.param(radius, lo=20.0, hi=250.0)
         params[f"ring{i}_tilt"] = dx.param(tilt, lo=-1.0, hi=1.0)
-    return params
+    init = init_ranges()
+    return {name: decl.hinted(init=init[name]) for name, decl in params.items()}
 
 
 def init_ranges(size=SIZE) -> dict:
@@ -76,7 +77,7 @@ def init_ranges(size=SIZE) -> dict:
     return ranges
 
 
-@dx.program(params=_declarations(), axes=("x", "y"))
+@dx.program(params=_declarations(), axes=("x", "y"), size=SIZE)
 def celtic_knot(x, y, p):
     """Ten outlined rings in black and white, interlaced by depth; the default is a necklace.
 
@@ -100,7 +101,3 @@ def celtic_knot(x, y, p):
         new_z = dx.select(drawn, z, z_acc)
         grey, z_acc = dx.eliminate_if_unused(f"ring{i}", (new_grey, new_z), (grey, z_acc))
     return dx.vec3(grey, grey, grey)
-
-
-celtic_knot.default_size = SIZE
-celtic_knot.init_ranges = init_ranges()

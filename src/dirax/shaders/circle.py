@@ -9,11 +9,12 @@ from __future__ import annotations
 import dirax as dx
 
 
+# init: where a fit draws random initialisations (dissertation §3.4.3, the DVG comparison)
 @dx.program(
     params={
-        "cx": dx.param(128.0, lo=0.0, hi=256.0),
-        "cy": dx.param(128.0, lo=0.0, hi=256.0),
-        "r": dx.param(72.0, lo=1.0, hi=160.0),
+        "cx": dx.param(128.0, lo=0.0, hi=256.0, init=(103.0, 153.0)),
+        "cy": dx.param(128.0, lo=0.0, hi=256.0, init=(103.0, 153.0)),
+        "r": dx.param(72.0, lo=1.0, hi=160.0, init=(15.0, 65.0)),
         "color": dx.param((0.95, 0.55, 0.15), lo=0.0, hi=1.0),
     },
     axes=("x", "y"),
@@ -25,7 +26,3 @@ def circle(x, y, p):
     """
     dist = dx.length(dx.vec2(x - p.cx, y - p.cy))
     return dx.select(dist < p.r, p.color, dx.vec3(0.0))
-
-
-# where a fit draws random initialisations (dissertation §3.4.3, the DVG comparison)
-circle.init_ranges = {"cx": (103.0, 153.0), "cy": (103.0, 153.0), "r": (15.0, 65.0)}

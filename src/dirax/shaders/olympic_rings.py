@@ -44,16 +44,17 @@ HIDDEN = [
 
 
 def _declarations(layout) -> dict:
+    init = init_ranges(len(layout))
     params = {}
     for i, (center, radius, ratio, tilt, color) in enumerate(layout):
         lo = (-MARGIN, -MARGIN)
         hi = (SIZE[0] + MARGIN, SIZE[1] + MARGIN)
-        params[f"ring{i}_center"] = dx.param(center, lo=lo, hi=hi)
+        params[f"ring{i}_center"] = dx.param(center, lo=lo, hi=hi, scale=CENTER_SCALE)
         params[f"ring{i}_radius"] = dx.param(radius, lo=5.0, hi=200.0)
         params[f"ring{i}_ratio"] = dx.param(ratio, lo=0.0, hi=1.0)
         params[f"ring{i}_tilt"] = dx.param(tilt, lo=-1.0, hi=1.0)
         params[f"ring{i}_color"] = dx.param(color, lo=0.0, hi=1.0)
-    return params
+    return {name: decl.hinted(init=init[name]) for name, decl in params.items()}
 
 
 def init_ranges(n_rings: int, size=SIZE) -> dict:
@@ -90,18 +91,16 @@ def composite_rings(x, y, p, n_rings: int):
 
 def make_rings_program(layout, name: str, doc: str) -> dx.Program:
     """A rings shader with one ring per `layout` entry (centre, radius, ratio, tilt, colour)
-    as defaults, laid out for 960x640, with `init_ranges` attached."""
+    as defaults, laid out for 960x640, declaring where random starts are drawn (`init_ranges`)
+    and the centres' scale."""
     n_rings = len(layout)
 
     def rings(x, y, p):
         return composite_rings(x, y, p, n_rings)
 
     rings.__doc__ = doc
-    program = dx.program(params=_declarations(layout), axes=("x", "y"), name=name)(rings)
-    program.default_size = SIZE
-    program.init_ranges = init_ranges(n_rings)
-    program.param_scales = {f"ring{i}_center": CENTER_SCALE for i in range(n_rings)}
-    return program
+    declarations = _declarations(layout)
+    return dx.program(params=declarations, axes=("x", "y"), name=name, size=SIZE)(rings)
 
 
 olympic_rings = make_rings_program(

@@ -117,7 +117,20 @@ def _declarations(counts, defaults) -> dict:
     unknown = sorted(set(defaults) - set(params))
     if unknown:
         raise dx.ParamError(f"defaults name no rope parameter: {', '.join(unknown)}")
-    return params
+    init, scales = init_ranges(counts), _scales(counts)
+    return {
+        name: decl.hinted(init=init[name], scale=scales.get(name)) for name, decl in params.items()
+    }
+
+
+def _scales(counts) -> dict[str, float]:
+    """Natural scales: POINT_SCALE px for joints and controls, 1 for depths."""
+    scales = {}
+    for r, n in enumerate(counts):
+        kinds = names(r, n)
+        scales.update({k: POINT_SCALE for k in kinds["points"] + kinds["controls"]})
+        scales.update({k: 1.0 for k in kinds["depths"] + kinds["control_depths"]})
+    return scales
 
 
 def init_ranges(segments, size=SIZE) -> dict:
@@ -201,7 +214,7 @@ def composite_ropes(x, y, p, counts):
 
 def make_rope(n_segments=4, name: str | None = None, defaults: dict | None = None) -> dx.Program:
     """A rope shader with `n_segments` segments (an int: one rope; a sequence: one rope per
-    entry), laid out for 480x480, with `init_ranges` and `param_scales` attached. `defaults`
+    entry), laid out for 480x480, declaring init ranges and natural scales. `defaults`
     overrides default parameter values by name. The name defaults to `rope` for the 4-segment
     rope and `rope_<n>` (`rope_<n>_<m>...` for several ropes) otherwise."""
     counts = _counts(n_segments)
@@ -216,17 +229,8 @@ def make_rope(n_segments=4, name: str | None = None, defaults: dict | None = Non
     filled with rope{{r}}_color and composited by the depth spline rope{{r}}_z*/zc* (the larger
     depth is in front). Joints rope{{r}}_p{{k}}, controls rope{{r}}_c{{k}} (vec2, pixels, y
     down), laid out for 480x480. Each rope is the removable component rope{{r}}."""
-    program = dx.program(params=_declarations(counts, defaults or {}), axes=("x", "y"), name=name)(
-        rope
-    )
-    program.default_size = SIZE
-    program.init_ranges = init_ranges(counts)
-    scales = {}
-    for r, n in enumerate(counts):
-        kinds = names(r, n)
-        scales.update({k: POINT_SCALE for k in kinds["points"] + kinds["controls"]})
-        scales.update({k: 1.0 for k in kinds["depths"] + kinds["control_depths"]})
-    program.param_scales = scales
+    declarations = _declarations(counts, defaults or {})
+    program = dx.program(params=declarations, axes=("x", "y"), name=name, size=SIZE)(rope)
     program.rope_segments = counts
     return program
 

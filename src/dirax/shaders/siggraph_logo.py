@@ -74,10 +74,11 @@ def _params() -> dict:
         out[f"ambient_{half}"] = dx.param(colors["ambient"], lo=0.0, hi=1.0)
         out[f"diffuse_{half}"] = dx.param(colors["diffuse"], lo=0.0, hi=1.0)
         out[f"point_color_{half}"] = dx.param(colors["point"], lo=0.0, hi=1.0)
-    return out
-
-
-PARAMS = _params()
+    init = init_ranges()
+    return {
+        name: decl.hinted(init=init[name], scale=PARAM_SCALES.get(name, DEFAULT_SCALE))
+        for name, decl in out.items()
+    }
 
 
 def turn(v, yaw, pitch, roll=0.0):
@@ -133,7 +134,13 @@ def _shade(p, half: str, pos, normal):
 def build(steps: int = STEPS, gradient: str = "implicit") -> dx.Program:
     """The shader with `steps` sphere-tracing steps; gradient "implicit" or "unrolled"."""
 
-    @dx.program(params=PARAMS, axes=("x", "y"), name="siggraph_logo")
+    @dx.program(
+        params=PARAMS,
+        axes=("x", "y"),
+        name="siggraph_logo",
+        size=SIZE,
+        raymarch_params=RAYMARCH_PARAMS,
+    )
     def siggraph_logo(x, y, p):
         """A two-lobed mark: two half-spheres with elliptical bites, sphere-traced from a
         pinhole camera (cam_origin, cam_angles: yaw, pitch, roll; focal length half the image
@@ -154,10 +161,6 @@ def build(steps: int = STEPS, gradient: str = "implicit") -> dx.Program:
         )
         return dx.select(hit.hit, color, dx.vec3(1.0))
 
-    siggraph_logo.default_size = SIZE
-    siggraph_logo.init_ranges = init_ranges()
-    siggraph_logo.param_scales = PARAM_SCALES
-    siggraph_logo.raymarch_params = RAYMARCH_PARAMS
     return siggraph_logo
 
 
@@ -183,13 +186,14 @@ def init_ranges() -> dict:
 
 
 # natural scales for Adam and FD steps: angles in radians, lengths in world units
+DEFAULT_SCALE = 0.5
 PARAM_SCALES = {
-    **{name: 0.5 for name in PARAMS},
     "plane_offset": 0.1,
     "cone_angle": 0.1,
     "cone_ratio": 0.2,
     **{f"{n}_{h}": 1.0 for n in ("ambient", "diffuse", "point_color") for h in HALVES},
     **{f"point_{h}": 2.0 for h in HALVES},
 }
+PARAMS = _params()  # with their init ranges and scales
 
 siggraph_logo = build()

@@ -73,7 +73,7 @@ def _around(value, spread, lo=None, hi=None):
     return dx.param(value, lo=low, hi=high)
 
 
-PARAMS = {
+_BOUNDS = {  # defaults and ranges; PARAMS adds the fit hints
     "scale": dx.param((SCALE, SCALE), lo=0.3 * SCALE, hi=3.0 * SCALE),
     "cam_origin": dx.param(CAM_ORIGIN, lo=-15.0, hi=15.0),  # views from any side at ~10
     "cam_angles": dx.param(CAM_ANGLES, lo=(-math.pi, -1.5, -math.pi), hi=(math.pi, 1.5, math.pi)),
@@ -101,6 +101,21 @@ _DEFAULTS = {
 }
 
 
+def boxes(p):
+    """The four boxes as (centre, half-size) pairs of dx vectors, ties applied."""
+    c0, h0 = p.box0_center, p.box0_half
+    h1x, h1y = p.box1_half.x, p.box1_half.y
+    stem_c = dx.vec3(c0.x, c0.y - h0.y - h1y, c0.z + p.box1_dz)
+    stem_h = dx.vec3(h1x, h1y, h0.z)
+    h2 = p.box2_half
+    flush_x = c0.x + h1x  # the stem's right face; the F's bars share it
+    top_c = dx.vec3(flush_x - h2.x, c0.y + h0.y - h2.y, c0.z + h0.z + h2.z)
+    h3y, h3z = p.box3_half.x, p.box3_half.y
+    mid_c = dx.vec3(flush_x - h2.x, stem_c.y + p.box3_dy, stem_c.z + h0.z + h3z)
+    mid_h = dx.vec3(h2.x, h3y, h3z)
+    return [(c0, h0), (stem_c, stem_h), (top_c, h2), (mid_c, mid_h)]
+
+
 def init_ranges() -> dict:
     """Where an optimizer draws random starts: the geometry within 0.25 (world units) of the
     reference layout, the camera near it (scale +-10%, origin +-0.3, angles +-0.15 rad), random
@@ -126,22 +141,21 @@ def init_ranges() -> dict:
     return ranges
 
 
-def boxes(p):
-    """The four boxes as (centre, half-size) pairs of dx vectors, ties applied."""
-    c0, h0 = p.box0_center, p.box0_half
-    h1x, h1y = p.box1_half.x, p.box1_half.y
-    stem_c = dx.vec3(c0.x, c0.y - h0.y - h1y, c0.z + p.box1_dz)
-    stem_h = dx.vec3(h1x, h1y, h0.z)
-    h2 = p.box2_half
-    flush_x = c0.x + h1x  # the stem's right face; the F's bars share it
-    top_c = dx.vec3(flush_x - h2.x, c0.y + h0.y - h2.y, c0.z + h0.z + h2.z)
-    h3y, h3z = p.box3_half.x, p.box3_half.y
-    mid_c = dx.vec3(flush_x - h2.x, stem_c.y + p.box3_dy, stem_c.z + h0.z + h3z)
-    mid_h = dx.vec3(h2.x, h3y, h3z)
-    return [(c0, h0), (stem_c, stem_h), (top_c, h2), (mid_c, mid_h)]
+# natural scales (the dissertation's args_range of 0.5 for this shader): Adam steps and the
+# random-variable jitter are measured in these units, not in the wide declared ranges
+PARAM_SCALES = {
+    name: (1.0 if name in ("ambient", "diffuse") else 0.5 * SCALE if name == "scale" else 0.5)
+    for name in _BOUNDS
+}
+INIT_RANGES = init_ranges()
+# every parameter declares where random starts are drawn and its natural scale
+PARAMS = {
+    name: decl.hinted(init=INIT_RANGES[name], scale=PARAM_SCALES[name])
+    for name, decl in _BOUNDS.items()
+}
 
 
-@dx.program(params=PARAMS, axes=("x", "y"))
+@dx.program(params=PARAMS, axes=("x", "y"), size=SIZE)
 def tf_raycast(x, y, p):
     """A TF logo of four boxes under an orthographic camera, lit by one directional light.
 
@@ -189,13 +203,3 @@ def tf_raycast(x, y, p):
     lambert = dx.dot(normal, light)
     shade = p.ambient + p.diffuse * dx.select(lambert > 0.0, lambert, 0.0)
     return dx.select(t_best < FAR, shade, dx.vec3(1.0))
-
-
-tf_raycast.default_size = SIZE
-tf_raycast.init_ranges = init_ranges()
-# natural scales (the dissertation's args_range of 0.5 for this shader): Adam steps and the
-# random-variable jitter are measured in these units, not in the wide declared ranges
-tf_raycast.param_scales = {
-    name: (1.0 if name in ("ambient", "diffuse") else 0.5 * SCALE if name == "scale" else 0.5)
-    for name in PARAMS
-}

@@ -14,7 +14,7 @@ the same picture differentiated through the unrolled loop instead.
 from __future__ import annotations
 
 import dirax as dx
-from dirax.shaders.tf_raycast import PARAMS, boxes, init_ranges, rotate, tf_raycast
+from dirax.shaders.tf_raycast import PARAMS, boxes, rotate
 from dirax.shaders.tf_raycast import SIZE as RAYCAST_SIZE
 
 SIZE = RAYCAST_SIZE
@@ -54,7 +54,13 @@ def build(steps: int = STEPS, gradient: str = "implicit") -> dx.Program:
     """The shader with `steps` sphere-tracing steps; gradient "implicit" (the loop rule) or
     "unrolled" (the general rules through every iteration)."""
 
-    @dx.program(params=PARAMS, axes=("x", "y"), name="tf_raymarch")
+    @dx.program(
+        params=PARAMS,  # with tf_raycast's init ranges and scales
+        axes=("x", "y"),
+        name="tf_raymarch",
+        size=SIZE,
+        raymarch_params=RAYMARCH_PARAMS,
+    )
     def tf_raymarch(x, y, p):
         """A TF logo of four boxes, sphere-traced under an orthographic camera and lit by one
         directional light. Parameters as `tf_raycast`: scale (vec2, world units per pixel),
@@ -76,10 +82,6 @@ def build(steps: int = STEPS, gradient: str = "implicit") -> dx.Program:
         shade = p.ambient + p.diffuse * dx.select(lambert > 0.0, lambert, 0.0)
         return dx.select(hit.hit, shade, dx.vec3(1.0))
 
-    tf_raymarch.default_size = SIZE
-    tf_raymarch.init_ranges = init_ranges()
-    tf_raymarch.param_scales = dict(tf_raycast.param_scales)
-    tf_raymarch.raymarch_params = RAYMARCH_PARAMS
     return tf_raymarch
 
 

@@ -110,7 +110,7 @@ class ViewSession:
     def shader_document(self) -> dict:
         """The JSON of GET /shader: the es300 GLSL, its parameter uniforms and the layout."""
         width, height = self.size()
-        init = getattr(self.program, "init_ranges", None) or {}
+        init = self.program.init_ranges
         with self.lock:
             values = dict(self.values)
         params = []
