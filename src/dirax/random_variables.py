@@ -14,9 +14,9 @@ shape as the parameter). range_i is the parameter's scale (`param_scale`: its de
 (`dirax.transforms.random_variables`) that `Program.derive` applies to the program's trace.
 Because the noise varies per sample, it also counts as a sampling dimension for Aδ (neighbour
 values differ), so the rules stay unchanged; gradients flow to the scales like to any
-parameter. The noise is a fixed function of (sample,
-stream, seed): pass a new `seed` per iteration to redraw it, the same seed to reproduce it. Set
-every scale to 0 to render the clean program.
+parameter. The noise is a fixed function of (sample, stream, seed): pass a new `seed` per
+iteration to redraw it, the same seed to reproduce it. Set every scale to 0 to render the
+clean program.
 
 Parameters a ray-marching loop (`dx.raymarch`) depends on never get noise (§3.3.1): its
 gradient rule assumes that the two samples of a half kernel see the same surface, a tangent ray

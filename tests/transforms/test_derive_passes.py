@@ -101,6 +101,12 @@ def canonical(graph):
     )
 
 
+def creation_order(graph):
+    """The graph's own nodes (records left out) by creation, as traversal positions."""
+    at = {n.id: k for k, n in enumerate(graph.nodes)}
+    return [at[n.id] for n in sorted(graph.nodes, key=lambda n: n.id)]
+
+
 @pytest.mark.parametrize(
     "program, size",
     [(circle, (64, 64)), (circle, (256, 100)), (olympic_rings, (96, 40)), (rope, (60, 60))],
@@ -113,14 +119,15 @@ def test_resample_pass_is_the_retraced_wrapper(program, size):
 
 
 def test_resample_pass_moves_the_loop_records_and_chains_their_axis_derivatives():
-    """The record's d f / d axis get the factor s as the old trace's AD did; those few nodes
-    are created after the rest here, so only the creation order differs (not the nodes, their
-    operand order or any value)."""
+    """The record's d f / d axis get the factor s as the old trace's AD did. Those few record
+    nodes are created after the rest here, so the creation order of the record nodes differs,
+    not that of the program's own nodes, nor any node, operand order or value."""
     size = (24, 20)
     derived, old = tf_raymarch.derive(size=size), retraced_resample(tf_raymarch, size)
     assert march_loops(derived.graph.meta)
     new_form, old_form = canonical(derived.graph), canonical(old.graph)
     assert new_form[:2] == old_form[:2] and new_form[3:] == old_form[3:]
+    assert creation_order(derived.graph) == creation_order(old.graph)  # the program's own nodes
     cotangent = np.random.default_rng(0).normal(size=(size[1], size[0], 3))
     grads = [p.vjp({}, cotangent, method="adelta", backend="numpy") for p in (derived, old)]
     for name, value in grads[1].items():

@@ -1,10 +1,11 @@
 """A program definition: a Python function, its sampling axes and its declared parameters.
 
-`ProgramDef.graph` runs the function once with traced values (Python loops unroll here) and
+`ProgramDef.traced` runs the function once with traced values (Python loops unroll here) and
 returns the verified IR. Components named with `dx.eliminate_if_unused` that are in `removed`
-trace as their fallback, so their nodes never reach the graph. Running the program (render,
-gradients) is added on top of this class by `dirax.program`, so the DSL itself never imports
-a backend.
+trace as their fallback, so their nodes never reach the graph. The definition also records the
+program's declared layout (`size`, the parameters' fit hints, `raymarch_params`). Running the
+program (render, gradients) and deriving programs from it are added on top of this class by
+`dirax.program`, so the DSL itself never imports a backend.
 """
 
 from __future__ import annotations
