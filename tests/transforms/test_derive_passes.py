@@ -86,7 +86,7 @@ def retraced_random_variables(program, scale=1.0):
 def canonical(graph):
     """Everything about a graph but its node ids: nodes in traversal order (op, arg, sources
     by position), the order they were created in, outputs, parameters, loop records."""
-    records = [n for loop in march_loops(graph.meta) for n in loop.nodes()]
+    records = [n for loop in march_loops(graph) for n in loop.nodes()]
     nodes = topo_order((*graph.outputs, *records))
     at = {n.id: k for k, n in enumerate(nodes)}
     return (
@@ -124,7 +124,7 @@ def test_resample_pass_moves_the_loop_records_and_chains_their_axis_derivatives(
     not that of the program's own nodes, nor any node, operand order or value."""
     size = (24, 20)
     derived, old = tf_raymarch.derive(size=size), retraced_resample(tf_raymarch, size)
-    assert march_loops(derived.graph.meta)
+    assert march_loops(derived.graph)
     new_form, old_form = canonical(derived.graph), canonical(old.graph)
     assert new_form[:2] == old_form[:2] and new_form[3:] == old_form[3:]
     assert creation_order(derived.graph) == creation_order(old.graph)  # the program's own nodes

@@ -12,6 +12,7 @@ commutative operands sort the same way and the derived graph is that re-trace, n
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 
 from dirax.ir.graph import Graph, ParamSpec, copy_node, topo_order
 from dirax.ir.node import GraphBuilder, Node
@@ -43,15 +44,15 @@ def substituted(
     """`graph` rebuilt in `builder` in creation order, each leaf for which `leaf` returns a
     node replaced by it, its loop records carried along (`copy_loops`; then `record` maps each
     copied record, for fields that are derivatives by a replaced leaf); verified."""
-    loop_nodes = [n for loop in march_loops(graph.meta) for n in loop.nodes()]
+    loop_nodes = [n for loop in march_loops(graph) for n in loop.nodes()]
     new: dict[int, Node] = {}
     for node in sorted(topo_order((*graph.outputs, *loop_nodes)), key=lambda n: n.id):
         new[node.id] = copy_node(builder, node, new, leaf)
-    meta = copy_loops(builder, graph, new, leaf)  # every record node is in `new` already
-    if record is not None and march_loops(meta):
-        meta["raymarch"] = tuple(record(loop) for loop in march_loops(meta))
+    carried = copy_loops(builder, graph, new, leaf)  # every record node is in `new` already
+    if record is not None and carried.loops:
+        carried = replace(carried, loops=tuple(record(loop) for loop in carried.loops))
     outputs = tuple(new[o.id] for o in graph.outputs)
     derived = Graph(
-        name, outputs, graph.axes, params, graph.output_names, inputs=graph.inputs, meta=meta
+        name, outputs, graph.axes, params, graph.output_names, inputs=graph.inputs, record=carried
     )
     return verify(derived)
