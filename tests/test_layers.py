@@ -18,8 +18,9 @@ Layers, bottom to top (rank; two layers of one rank may not import each other):
     4 backends     which lower the IR they are given: neither imports the other
     5 api          compile (the one path through transforms and backends) and the user-facing
                    objects: program, gradients, jax_api, random_variables, raymarching,
-                   smoothing, export, loader
-    6 apps         optimize, tune, view, scenes, shaders, audio, learn, scale, and the package
+                   smoothing, export
+    6 apps         optimize, tune, view, scenes, shaders, audio, learn, scale, loader (it
+                   resolves SHADER names against the built-in shaders), and the package
                    façade `dirax/__init__.py` (it exports fit, tune_smoothing, scene)
     7 cli          cli.py / cli/ and the cli_*.py modules: the only ones that parse arguments
 
@@ -66,12 +67,24 @@ TOP_LEVEL_LAYERS = {
             "raymarching",
             "smoothing",
             "export",
-            "loader",
         ),
         "api",
     ),
     **dict.fromkeys(
-        ("optimize", "tune", "view", "scenes", "shaders", "audio", "learn", "scale", "__init__"),
+        # loader resolves a SHADER argument against the built-in shaders and user files: it sits
+        # with the applications that take one (cli, view, tune), not in the API below them
+        (
+            "optimize",
+            "tune",
+            "view",
+            "scenes",
+            "shaders",
+            "audio",
+            "learn",
+            "scale",
+            "loader",
+            "__init__",
+        ),
         "apps",
     ),
     "cli": "cli",
@@ -80,10 +93,6 @@ TOP_LEVEL_LAYERS = {
 # Known violations on today's tree, each (importer, imported) with the reason; issue 13 removes
 # them. An entry that no longer occurs fails the test too: delete it when its import goes.
 ALLOWED = {
-    ("dirax.export", "dirax.shaders"): "export reads shaders.default_size; issue 13 item 3 "
-    "declares the default size on the program (`dx.program(..., size=...)`)",
-    ("dirax.loader", "dirax.shaders"): "the loader looks built-in names up in shaders.BUILTINS "
-    "(api -> apps): a registry the shaders fill, or the loader moving up, would remove it",
     ("dirax.smoothing", "transforms+backends"): "smoothing runs smooth_transform and the NumPy "
     "interpreter itself: its own compile path (issue 13 item 1)",
 }

@@ -18,9 +18,7 @@ from dirax.errors import ParamError, check_seed
 
 
 def _layout(program) -> tuple[int, int]:
-    from dirax.shaders import default_size  # the shaders import dirax: load them when asked
-
-    return default_size(getattr(program, "program", program))  # a smoothed one: its source
+    return getattr(program, "program", program).default_size  # a smoothed one: its source
 
 
 def _graph(program, values):
