@@ -48,6 +48,10 @@ class FitError(DiraxError):
     """A fit cannot start or resume (bad settings, a corrupt or mismatched checkpoint)."""
 
 
+class AudioError(DiraxError):
+    """A sound cannot be read or used (not audio, silent, too short) or a synth fit cannot run."""
+
+
 class GradientError(DiraxError):
     """A gradient was asked for in a way that cannot work (unknown method, bad step, ...)."""
 
