@@ -18,8 +18,10 @@ import types
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from dirax import audio
     from dirax.backends.numpy_ref import NonFiniteWarning
     from dirax.compile import compile_graph
+    from dirax.dsl.choice import choice
     from dirax.dsl.components import eliminate_if_unused
     from dirax.dsl.functions import (
         abs,
@@ -73,10 +75,13 @@ if TYPE_CHECKING:
     from dirax.smoothing import smooth
     from dirax.tune import TuneError, TuneResult, tune_smoothing
 
-# module -> the public names it defines (`metrics` is itself a module of dirax.optimize)
+# module -> the public names it defines (`metrics` is itself a module of dirax.optimize,
+# `audio` a subpackage of dirax)
 _SOURCES: dict[str, tuple[str, ...]] = {
+    "dirax": ("audio",),
     "dirax.backends.numpy_ref": ("NonFiniteWarning",),
     "dirax.compile": ("compile_graph",),
+    "dirax.dsl.choice": ("choice",),
     "dirax.dsl.components": ("eliminate_if_unused",),
     "dirax.dsl.functions": (
         "abs",
@@ -138,6 +143,10 @@ def __getattr__(name: str) -> Any:
     origin = _ORIGIN.get(name)
     if origin is None:
         raise AttributeError(f"module 'dirax' has no attribute {name!r}")
+    if origin == __name__:  # a subpackage (`audio`): getattr here would come back to this hook
+        value = importlib.import_module(f"{origin}.{name}")
+        globals()[name] = value
+        return value
     module = importlib.import_module(origin)
     try:
         value = getattr(module, name)
@@ -198,6 +207,8 @@ __all__ = [
     "Vec",
     "abs",
     "atan2",
+    "audio",
+    "choice",
     "clamp",
     "clean_params",
     "compile_graph",
