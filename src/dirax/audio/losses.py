@@ -48,7 +48,7 @@ def hann(n_fft: int) -> np.ndarray:
     return (0.5 - 0.5 * np.cos(2 * np.pi * n / n_fft)).astype(np.float32)
 
 
-def stft(x, n_fft: int, hop: int | None = None, *, normalized: bool = False):
+def stft(x, n_fft: int, hop: int | None = None, *, normalized: bool = False, xp=jnp):
     """Complex STFT (frames, n_fft // 2 + 1) of a 1-D signal (the last axis), centred.
 
     The signal is zero-padded by n_fft // 2 on both sides (librosa's `center=True,
@@ -57,15 +57,27 @@ def stft(x, n_fft: int, hop: int | None = None, *, normalized: bool = False):
     peaks near 0.5 at every window size (the terms of different windows are comparable).
     """
     hop = hop or hop_of(n_fft)
-    x = jnp.asarray(x)
+    x = xp.asarray(x)
     pad = n_fft // 2
-    padded = jnp.pad(x, [(0, 0)] * (x.ndim - 1) + [(pad, pad)])
-    n_frames = 1 + (padded.shape[-1] - n_fft) // hop
-    index = np.arange(n_frames)[:, None] * hop + np.arange(n_fft)[None, :]
+    padded = xp.pad(x, [(0, 0)] * (x.ndim - 1) + [(pad, pad)])
     window = hann(n_fft)
-    frames = padded[..., index] * window
-    spectrum = jnp.fft.rfft(frames, axis=-1)
+    frames = _frames_of(padded, n_fft, hop, xp) * window
+    spectrum = xp.fft.rfft(frames, axis=-1)
     return spectrum / float(window.sum()) if normalized else spectrum
+
+
+def _frames_of(x, n_fft: int, hop: int, xp):
+    """(..., frames, n_fft) frames every `hop` samples. When hop divides n_fft the frames are
+    n_fft / hop consecutive blocks of a reshape, laid side by side (slices and a concat: far
+    cheaper for XLA to compile and differentiate than a gather); otherwise a gather."""
+    n_frames = 1 + (x.shape[-1] - n_fft) // hop
+    if n_fft % hop:
+        index = np.arange(n_frames)[:, None] * hop + np.arange(n_fft)[None, :]
+        return x[..., index]
+    per = n_fft // hop
+    blocks = x[..., : (n_frames + per - 1) * hop]
+    blocks = blocks.reshape(*x.shape[:-1], n_frames + per - 1, hop)
+    return xp.concatenate([blocks[..., k : k + n_frames, :] for k in range(per)], axis=-1)
 
 
 def hz_to_mel(f):
@@ -101,9 +113,9 @@ def mel_filterbank(rate: int, n_fft: int, n_mels: int) -> np.ndarray:
     return weights.astype(np.float32)
 
 
-def magnitude(spectrum):
+def magnitude(spectrum, xp=jnp):
     """sqrt(|X|^2 + eps^2): |X| away from 0, with a finite derivative at silence."""
-    return jnp.sqrt(jnp.real(spectrum) ** 2 + jnp.imag(spectrum) ** 2 + MAG_EPS**2)
+    return xp.sqrt(xp.real(spectrum) ** 2 + xp.imag(spectrum) ** 2 + MAG_EPS**2)
 
 
 def spectral_l2(mag, target_mag):
@@ -116,10 +128,10 @@ def log_mel_l2(mag, target_log_mel, bank):
     return jnp.mean((jnp.log(mag @ bank.T + LOG_EPS) - target_log_mel) ** 2)
 
 
-def frame_cdf(mag):
+def frame_cdf(mag, xp=jnp):
     """Each frame's spectrum as a distribution over frequency (with a floor), its CDF."""
     p = mag + W_FLOOR
-    return jnp.cumsum(p / jnp.sum(p, axis=-1, keepdims=True), axis=-1)
+    return xp.cumsum(p / xp.sum(p, axis=-1, keepdims=True), axis=-1)
 
 
 def wasserstein_1d(mag, target_cdf):
@@ -145,13 +157,14 @@ class TargetSpectra:
 def target_spectra(target: np.ndarray, rate: int, n_fft: int) -> TargetSpectra:
     hop = hop_of(n_fft)
     bank = mel_filterbank(rate, n_fft, mel_bands(n_fft))
-    mag = magnitude(stft(jnp.asarray(target, jnp.float32), n_fft, hop, normalized=True))
+    spectrum = stft(np.asarray(target, np.float64), n_fft, hop, normalized=True, xp=np)
+    mag = magnitude(spectrum, xp=np)
     return TargetSpectra(
         n_fft=n_fft,
         hop=hop,
-        mag=np.asarray(mag),
-        log_mel=np.asarray(jnp.log(mag @ bank.T + LOG_EPS)),
-        cdf=np.asarray(frame_cdf(mag)),
+        mag=mag.astype(np.float32),
+        log_mel=np.log(mag @ bank.T + LOG_EPS).astype(np.float32),
+        cdf=frame_cdf(mag, xp=np).astype(np.float32),
         bank=bank,
     )
 
@@ -213,7 +226,11 @@ def wav2clip_loss(checkpoint=None) -> DeepFeatureLoss:
         "package downloads from GitHub at run time; this machine has no internet and dirax "
         "has no PyTorch. Fit without it (the default), or pass deep=DeepFeatureLoss(embed) "
         "with your own JAX embedding function"
-        + (f" (a local checkpoint {checkpoint!r} cannot be loaded without PyTorch)" if checkpoint else "")
+        + (
+            f" (a local checkpoint {checkpoint!r} cannot be loaded without PyTorch)"
+            if checkpoint
+            else ""
+        )
     )
 
 
@@ -264,9 +281,11 @@ class SpectralLoss:
             )
         return jnp.stack(columns, axis=1)
 
-    def total(self, terms, audio=None, key=None):
-        """sum_i λ_i sum_w term_i,w / n_terms (+ the deep term's weight x its value)."""
-        value = jnp.dot(jnp.asarray(self.weights), jnp.sum(terms, axis=1)) / len(TERMS)
+    def total(self, terms, audio=None, key=None, weights=None):
+        """sum_i λ_i sum_w term_i,w / n_terms (+ the deep term's weight x its value); λ are
+        `weights` when given (a traced argument), else the calibrated `self.weights`."""
+        weights = jnp.asarray(self.weights if weights is None else weights)
+        value = jnp.dot(weights, jnp.sum(terms, axis=1)) / len(TERMS)
         if self.deep is not None and audio is not None:
             value = value + self.deep.weight * self.deep(audio, jnp.asarray(self.target), key)
         return value

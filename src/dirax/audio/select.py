@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-TERMINATE_FRACTION = 0.5
+TERMINATE_FRACTION = 0.75
 FIRST_CHECK, CHECK_EVERY = 200, 100  # iterations (TEXT L1974)
 SELECT_FACTOR = 2.0  # drop L2_2048 > 2 x the lowest
 TOP = 4
