@@ -184,7 +184,8 @@ def check_glsl(graph: Graph) -> None:
     if len(graph.axes) != 2:
         raise UnsupportedOpError(
             f"GLSL export draws images over two axes (x, y); program {graph.name!r} has axes "
-            f"{graph.axes}"
+            f"{graph.axes}: render it with the NumPy or JAX backend instead (audio programs "
+            "over t: `.render(samples=, rate=)`)"
         )
     check_supported(
         graph,
