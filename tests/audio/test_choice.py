@@ -58,8 +58,9 @@ def test_deterministic_choice_is_argmax_mu():
     for best, name in enumerate(["sin", "square", "saw"]):
         mu = np.full(3, 0.1)
         mu[best] = 0.9
-        y = program.render(shape=(N,), params={"mu": mu, "sigma": np.zeros(3)}, backend="numpy",
-                           dtype=np.float64)
+        y = program.render(
+            shape=(N,), params={"mu": mu, "sigma": np.zeros(3)}, backend="numpy", dtype=np.float64
+        )
         np.testing.assert_allclose(y, waveform(name), atol=1e-9)
 
 
@@ -138,8 +139,9 @@ INF = float("inf")
 )
 def test_clamp_rule_truth_table(bound, theta, g, expected):
     lo, hi = (-INF, 1.0) if bound == "min" else (1.0, INF)
-    value, pullback = jax.vjp(lambda x: clamp_rule(x, jnp.float32(lo), jnp.float32(hi)),
-                              jnp.float32(theta))
+    value, pullback = jax.vjp(
+        lambda x: clamp_rule(x, jnp.float32(lo), jnp.float32(hi)), jnp.float32(theta)
+    )
     assert float(value) == float(np.clip(theta, lo, hi))
     assert float(pullback(jnp.float32(g))[0]) == expected
 

@@ -87,8 +87,9 @@ def test_time_domain_biquad_matches_lfilter_and_finite_differences():
     with jax.enable_x64(True):
         b, a = filters.rbj_biquad("peak", 1200.0, 6.0, 2.0, RATE, jnp)
         y = filters.biquad_filter(jnp.asarray(x), b, a)
-        np.testing.assert_allclose(np.asarray(y), signal.lfilter(np.asarray(b), np.asarray(a), x),
-                                   rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(
+            np.asarray(y), signal.lfilter(np.asarray(b), np.asarray(a), x), rtol=1e-10, atol=1e-12
+        )
         weights = jnp.asarray(rng.normal(size=256))
 
         def loss(theta):  # theta = (f0, gain dB, Q)

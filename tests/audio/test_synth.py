@@ -96,8 +96,11 @@ def reference_adsr(t, a, d, s, r, off, exp_release=False):
 def test_adsr_stages(exp_release):
     stages = (0.05, 0.1, 0.6, 0.2)
 
-    @dx.program(params={"adsr": dx.param(stages), "off": dx.param(0.3)}, axes=("t",),
-                name=f"env_{exp_release}")
+    @dx.program(
+        params={"adsr": dx.param(stages), "off": dx.param(0.3)},
+        axes=("t",),
+        name=f"env_{exp_release}",
+    )
     def env(t, p):
         return adsr(t * 1e-3, p.adsr, p.off, exp_release=exp_release)
 

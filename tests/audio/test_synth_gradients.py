@@ -149,8 +149,10 @@ def test_fd_agreement_of_a_discontinuous_voice(carrier, modulator, smooth_cotang
     assert max(sims) > 0.95, sims
     ad = grads(program, VOICE_PARAMS, smooth_cotangent, "ad")
     ad_sims = [
-        cosine(np.array([float(ad[k]) for k in CONTINUOUS]),
-               fd_gradient(apply, VOICE_PARAMS, smooth_cotangent, h))
+        cosine(
+            np.array([float(ad[k]) for k in CONTINUOUS]),
+            fd_gradient(apply, VOICE_PARAMS, smooth_cotangent, h),
+        )
         for h in (1e-2, 1e-3)
     ]
     assert max(ad_sims) < max(sims)

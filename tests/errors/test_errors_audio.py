@@ -9,7 +9,9 @@ from dirax.errors import ParamError, TraceError, UnsupportedOpError
 
 
 def test_unknown_option_key_names_the_valid_ones():
-    with pytest.raises(ParamError, match=r"unknown synth option 'nosie' \(did you mean 'noise'\?\)"):
+    with pytest.raises(
+        ParamError, match=r"unknown synth option 'nosie' \(did you mean 'noise'\?\)"
+    ):
         dx.audio.synth_options({"nosie": True})
     with pytest.raises(ParamError, match="the options are: exp_release, am, noise"):
         dx.audio.fm_synth(reverb=True)

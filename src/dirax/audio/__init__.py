@@ -14,8 +14,9 @@ Interface (see docs/audio.md, "Interface"):
 - `SynthOptions` / `synth_options(mapping)`: the per-target module switches of spec §1
   (exp_release, am, noise, noise_adsr, butterworth_order); unknown keys are an error.
 - `sample_params(synth, seed, target=True) -> dict`: in-domain parameters (known-parameter
-  targets); `random_start(synth, seed)`: uniform in the declared init ranges; `readout(params)`: the deterministic version (every sigma 0),
-  `waveforms(params)`: the waveform name chosen per oscillator (argmax of mu).
+  targets); `random_start(synth, seed)`: uniform in the declared init ranges;
+  `readout(params)`: the deterministic version (every sigma 0); `waveforms(params)`: the
+  waveform name chosen per oscillator (argmax of mu).
 - `clamp_rule(x, lo, hi)` and `clamp_params(params, program, method)`: Eq. 4.3a as a JAX VJP.
 - `filters`: closed-form biquad / Butterworth responses, `branch_responses`, `filter_signal`.
 """

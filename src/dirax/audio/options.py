@@ -41,7 +41,9 @@ class SynthOptions:
     def __post_init__(self):
         for key in ("exp_release", "am", "noise"):
             if not isinstance(getattr(self, key), bool):
-                raise ParamError(f"synth option {key!r} is true or false, got {getattr(self, key)!r}")
+                raise ParamError(
+                    f"synth option {key!r} is true or false, got {getattr(self, key)!r}"
+                )
         if self.noise_adsr not in NOISE_ADSR:
             raise ParamError(
                 f"synth option 'noise_adsr' is one of {NOISE_ADSR}, got {self.noise_adsr!r}"

@@ -65,8 +65,9 @@ def _envelope(prefix: str, duration: float) -> dict[str, Param]:
             init=((0.0, 0.0, 0.0, 0.0), (1.0, 2.0, 1.0, 2.0)),
             scale=0.5,
         ),
-        f"{prefix}note_off": param(0.5 * duration, lo=0.0, hi=max(duration, 1e-3) * 2.0,
-                                   init=(0.0, duration)),
+        f"{prefix}note_off": param(
+            0.5 * duration, lo=0.0, hi=max(duration, 1e-3) * 2.0, init=(0.0, duration)
+        ),
     }
 
 
@@ -74,7 +75,9 @@ def declarations(options: SynthOptions, rate: float, duration: float) -> dict[st
     """The synth's parameters for these options, in a fixed order."""
     params: dict[str, Param] = {
         "carrier_log2hz": param(
-            math.log2(220.0), lo=LOG2_MIN_HZ, hi=math.log2(0.45 * rate),
+            math.log2(220.0),
+            lo=LOG2_MIN_HZ,
+            hi=math.log2(0.45 * rate),
             init=(math.log2(50.0), math.log2(min(2000.0, 0.2 * rate))),
         ),
         "ratio": param((1.0, 2.0, 3.0, 4.0), lo=0.0, hi=16.0, init=(0.25, 12.0)),

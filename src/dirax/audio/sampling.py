@@ -77,7 +77,9 @@ def _target_filters(rng, out: dict, chain: str, rate: float) -> None:
     if f"{chain}_lowpass" not in out:
         return
     for band, (f_lo, f_hi) in {
-        "lowshelf": (100.0, 400.0), "highshelf": (2000.0, 0.3 * rate), "peak": (300.0, 3000.0)
+        "lowshelf": (100.0, 400.0),
+        "highshelf": (2000.0, 0.3 * rate),
+        "peak": (300.0, 3000.0),
     }.items():
         out[f"{chain}_{band}"] = np.array(
             [math.log2(rng.uniform(f_lo, f_hi)), rng.uniform(-6.0, 6.0), rng.uniform(-1.0, 0.0)]

@@ -149,13 +149,24 @@ class AudioProgram(Program):
         """The program's output over `samples` samples: (N, 2) = (FM branch, noise branch)."""
         program = self if rate is None else self.at_rate(rate)
         return Program.render(
-            program, shape=(_checked_samples(samples),), params=params, backend=backend,
-            seed=seed, dtype=dtype,
+            program,
+            shape=(_checked_samples(samples),),
+            params=params,
+            backend=backend,
+            seed=seed,
+            dtype=dtype,
         )
 
     def render(  # type: ignore[override]
-        self, samples: int | None = None, rate=None, params=None, *, backend="jax", seed=0,
-        dtype=None, width=None,
+        self,
+        samples: int | None = None,
+        rate=None,
+        params=None,
+        *,
+        backend="jax",
+        seed=0,
+        dtype=None,
+        width=None,
     ) -> np.ndarray:
         """The sound: (N,) float32, both branches through their filter chains (time-domain
         IIR, `filters.filter_signal`) and summed. `samples` defaults to `duration` seconds."""
@@ -216,7 +227,11 @@ def fm_synth(
     rate = _checked_rate(rate)
     params = declarations(options, rate, float(duration))
     return AudioProgram(
-        synth_function(options), params, "fm_synth", rate=rate, options=options,
+        synth_function(options),
+        params,
+        "fm_synth",
+        rate=rate,
+        options=options,
         duration=float(duration),
     )
 

@@ -58,7 +58,8 @@ def choice(options, mu, sigma, *, streams=None):
         return options[0]
     picks = list(streams) if streams is not None else [None] * len(options)
     scores = [
-        m + s * (SQRT3 * (2.0 * random(k) - 1.0)) for m, s, k in zip(mus, sigmas, picks, strict=True)
+        m + s * (SQRT3 * (2.0 * random(k) - 1.0))
+        for m, s, k in zip(mus, sigmas, picks, strict=True)
     ]
     best_value, best_score = options[0], scores[0]
     for value, score in zip(options[1:], scores[1:], strict=True):
