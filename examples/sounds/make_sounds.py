@@ -51,9 +51,12 @@ def midi_note(program: int, note: int, held: float, velocity: int = 100) -> byte
     ticks = int(round(held * 960))
     events = (
         b"\x00\xff\x51\x03\x07\xa1\x20"  # tempo: 500000 us per beat
-        + b"\x00" + bytes([0xC0, program])
-        + b"\x00" + bytes([0x90, note, velocity])
-        + _varlen(ticks) + bytes([0x80, note, 0])
+        + b"\x00"
+        + bytes([0xC0, program])
+        + b"\x00"
+        + bytes([0x90, note, velocity])
+        + _varlen(ticks)
+        + bytes([0x80, note, 0])
         + b"\x00\xff\x2f\x00"
     )
     header = b"MThd" + struct.pack(">IHHH", 6, 0, 1, 480)
@@ -65,9 +68,21 @@ def render(name: str, program: int, note: int, held: float, kept: float, folder:
         mid, raw = Path(tmp) / "note.mid", Path(tmp) / "note.wav"
         mid.write_bytes(midi_note(program, note, held))
         subprocess.run(
-            ["fluidsynth", "-ni", "-q", "-g", "0.8", "-r", "44100", "-F", str(raw),
-             str(SOUNDFONT), str(mid)],
-            check=True, capture_output=True,
+            [
+                "fluidsynth",
+                "-ni",
+                "-q",
+                "-g",
+                "0.8",
+                "-r",
+                "44100",
+                "-F",
+                str(raw),
+                str(SOUNDFONT),
+                str(mid),
+            ],
+            check=True,
+            capture_output=True,
         )
         audio, rate = soundfile.read(str(raw), dtype="float32", always_2d=True)
     mono = soxr.resample(audio.mean(axis=1), rate, RATE, quality="HQ")
@@ -83,8 +98,11 @@ def render(name: str, program: int, note: int, held: float, kept: float, folder:
 
 def main() -> int:
     if shutil.which("fluidsynth") is None or not SOUNDFONT.is_file():
-        print("needs Debian's fluidsynth and fluid-soundfont-gm (apt install fluidsynth "
-              "fluid-soundfont-gm)", file=sys.stderr)
+        print(
+            "needs Debian's fluidsynth and fluid-soundfont-gm (apt install fluidsynth "
+            "fluid-soundfont-gm)",
+            file=sys.stderr,
+        )
         return 1
     for name, (program, note, held, kept) in NOTES.items():
         path = render(name, program, note, held, kept, HERE)

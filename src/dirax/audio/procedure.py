@@ -26,7 +26,7 @@ import optax
 
 from dirax.audio.losses import TERMS, WINDOWS, SpectralLoss
 from dirax.audio.select import TERMINATE_FRACTION, check_iterations, terminate
-from dirax.errors import AudioError, check_seed
+from dirax.errors import AudioError, check_seed  # noqa: F401 (AudioError re-used by tests)
 from dirax.jax_api import jax_function
 from dirax.optimize.space import ParamSpace
 

@@ -26,11 +26,15 @@ def read_options(path: str | None) -> dict:
     except OSError as error:
         raise DiraxError(f"--options {path}: cannot read it ({error})") from None
     except json.JSONDecodeError as error:
-        raise DiraxError(f"--options {path}: not JSON ({error}); write an object such as "
-                         '{"noise": true, "exp_release": false}') from None
+        raise DiraxError(
+            f"--options {path}: not JSON ({error}); write an object such as "
+            '{"noise": true, "exp_release": false}'
+        ) from None
     if not isinstance(document, dict):
-        raise DiraxError(f"--options {path}: expected a JSON object of synth options, got "
-                         f"{type(document).__name__}")
+        raise DiraxError(
+            f"--options {path}: expected a JSON object of synth options, got "
+            f"{type(document).__name__}"
+        )
     return document
 
 
@@ -76,9 +80,16 @@ def cmd_synth_fit(args, out) -> int:
     synth = make_synth(args.synth, options, target.rate, target.seconds)
     try:
         result = fit(
-            synth, target, restarts=args.restarts, iters=args.iters, seed=args.seed,
-            method=args.method, out=out_dir, resume=bool(args.resume),
-            progress=not args.quiet, learning_rate=args.lr,
+            synth,
+            target,
+            restarts=args.restarts,
+            iters=args.iters,
+            seed=args.seed,
+            method=args.method,
+            out=out_dir,
+            resume=bool(args.resume),
+            progress=not args.quiet,
+            learning_rate=args.lr,
         )
     except AudioFitInterrupted as stop:
         print(f"dirax: {stop}", file=out)
@@ -108,7 +119,9 @@ def cmd_synth_render(args, out) -> int:
         audio = audio if audio.ndim == 1 else audio.sum(axis=-1)
     path = Path(args.output)
     if not path.parent.is_dir():
-        raise DiraxError(f"cannot write {str(path)!r}: the folder {str(path.parent)!r} does not exist")
+        raise DiraxError(
+            f"cannot write {str(path)!r}: the folder {str(path.parent)!r} does not exist"
+        )
     write_wav(path, audio, rate)
     print(f"wrote {path} ({samples} samples at {rate} Hz, 16-bit PCM)", file=out)
     return 0
@@ -119,7 +132,11 @@ def _read_params(path: str) -> dict:
         document = json.loads(Path(path).read_text(encoding="utf-8"))
     except (OSError, json.JSONDecodeError) as error:
         raise AudioError(f"--params {path}: cannot read it as JSON ({error})") from None
-    missing = [k for k in ("rate", "samples", "params") if not isinstance(document, dict) or k not in document]
+    missing = [
+        k
+        for k in ("rate", "samples", "params")
+        if not isinstance(document, dict) or k not in document
+    ]
     if missing:
         raise AudioError(
             f"--params {path}: missing {', '.join(missing)}; give the params.json that "
@@ -146,12 +163,20 @@ def add_parser(sub) -> None:
     p.add_argument("--restarts", type=int, default=16, help="random starts, one batch (default 16)")
     p.add_argument("--iters", type=int, default=400, help="iterations per restart (default 400)")
     p.add_argument("--seed", type=int, default=0, help="seed of starts and noise (default 0)")
-    p.add_argument("--method", choices=("adelta", "ad"), default="adelta",
-                   help="gradient method (default adelta; ad = the plain-AD baseline)")
+    p.add_argument(
+        "--method",
+        choices=("adelta", "ad"),
+        default="adelta",
+        help="gradient method (default adelta; ad = the plain-AD baseline)",
+    )
     p.add_argument("--options", metavar="FILE", help="JSON object of the FM synth's modules")
     p.add_argument("--rate", type=int, default=16000, help="working sample rate (default 16000)")
-    p.add_argument("--lr", type=float, default=0.02,
-                   help="Adam learning rate, in units of each parameter's range (default 0.02)")
+    p.add_argument(
+        "--lr",
+        type=float,
+        default=0.02,
+        help="Adam learning rate, in units of each parameter's range (default 0.02)",
+    )
     p.add_argument("--resume", metavar="DIR", help="continue the fit checkpointed in DIR")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=cmd_synth_fit)
