@@ -104,7 +104,10 @@ def test_nan_free_at_silence(loss):
 
 def test_calibration_makes_terms_equal_at_the_median_init(loss, terms):
     rng = np.random.default_rng(1)
-    batch = [tone(f, amp=a) for f, a in zip(rng.uniform(100, 2000, 9), rng.uniform(0.1, 1, 9))]
+    batch = [
+        tone(f, amp=a)
+        for f, a in zip(rng.uniform(100, 2000, 9), rng.uniform(0.1, 1, 9), strict=True)
+    ]
     table = np.stack([terms(x) for x in batch])
     calibrated = loss.calibrate(table)
     weighted = np.median(table.sum(axis=-1) * calibrated.weights, axis=0)

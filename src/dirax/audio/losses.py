@@ -16,6 +16,7 @@ wav2clip weights are downloaded at run time from GitHub, which cannot happen her
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -295,7 +296,9 @@ class SpectralLoss:
         for the fit), so that at the median initialisation every term weighs 1. A term whose
         median is 0 or not finite keeps weight 1."""
         sums = np.sum(np.asarray(initial_terms, dtype=np.float64), axis=-1)  # (R, 3)
-        medians = np.nanmedian(np.where(np.isfinite(sums), sums, np.nan), axis=0)
+        with warnings.catch_warnings():  # every start non-finite: the weights stay 1
+            warnings.simplefilter("ignore", RuntimeWarning)
+            medians = np.nanmedian(np.where(np.isfinite(sums), sums, np.nan), axis=0)
         ok = np.isfinite(medians) & (medians > 1e-12)
         weights = np.where(ok, 1.0 / np.where(ok, medians, 1.0), 1.0)
         return self.with_weights(weights)
