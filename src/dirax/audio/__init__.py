@@ -19,19 +19,34 @@ Interface (see docs/audio.md, "Interface"):
   waveform name chosen per oscillator (argmax of mu).
 - `clamp_rule(x, lo, hi)` and `clamp_params(params, program, method)`: Eq. 4.3a as a JAX VJP.
 - `filters`: closed-form biquad / Butterworth responses, `branch_responses`, `filter_signal`.
+
+Fitting half (docs/audio.md, "Sound matching"): `fit(synth, target, ...) -> AudioFitResult`,
+`load_target` / `write_wav` (soundfile, soxr), `SpectralLoss` (§4.3.2) and the pluggable
+`DeepFeatureLoss` slot.
 """
 
 from __future__ import annotations
 
 from dirax.audio import filters
 from dirax.audio.clamp import clamp_params, clamp_rule
+from dirax.audio.fit import AudioFitInterrupted, AudioFitResult, fit
+from dirax.audio.losses import DeepFeatureLoss, SpectralLoss
 from dirax.audio.options import WAVEFORMS, SynthOptions, synth_options
 from dirax.audio.sampling import random_start, sample_params
 from dirax.audio.synth import AudioProgram, fm_synth, readout, waveforms
+from dirax.audio.wav import Target, load_target, write_wav
 
 __all__ = [
     "WAVEFORMS",
+    "AudioFitInterrupted",
+    "AudioFitResult",
     "AudioProgram",
+    "DeepFeatureLoss",
+    "SpectralLoss",
+    "Target",
+    "fit",
+    "load_target",
+    "write_wav",
     "SynthOptions",
     "clamp_params",
     "clamp_rule",

@@ -108,12 +108,20 @@ class SynthModel:
         return lambda n_fft: branch_responses(params, options, rate, n_fft)
 
     def readout(self, params: dict) -> dict:
-        """The deterministic synth (every score spread 0), as results are read out."""
+        """The deterministic synth (every score spread 0) with the values it plays: each
+        parameter clamped into its declared range, as the forward pass clamps it."""
+        specs = {spec.name: spec for spec in self.synth.params}
+        clamped = {
+            name: np.clip(np.asarray(value, np.float64), specs[name].lo, specs[name].hi)
+            if name in specs
+            else value
+            for name, value in params.items()
+        }
         if not self.is_fm:
-            return dict(params)
+            return clamped
         from dirax.audio.synth import readout
 
-        return readout(params)
+        return readout(clamped)
 
     def sound(self, params: dict, seed: int = 0) -> np.ndarray:
         """The audible result: the FM synth's time-domain IIR render, else the program's."""
