@@ -34,25 +34,8 @@ def jax_function(program, width=None, height=None, method="ad", *, shape=None, s
     default_seed = check_seed(seed)
     forward = lower(program, CompileOptions(shape=dims))
     backward = lower(program, CompileOptions(transform=JAX_METHODS[method], shape=dims))
-    defaults = {p.name: np.asarray(p.default, dtype=np.float32) for p in program.params}
-    specs = {p.name: p for p in program.params}
+    full_params = params_merger(program)
     channels = program.output_size
-
-    def full_params(params):
-        unknown = [k for k in params if k not in specs]
-        if unknown:
-            raise ParamError(
-                f"program {program.name!r} has no parameter {unknown}; it has {list(specs)}"
-            )
-        merged = dict(defaults)
-        for k, v in params.items():
-            v = jnp.asarray(v, dtype=jnp.float32)
-            if v.size != specs[k].size:
-                raise ParamError(
-                    f"parameter {k!r} takes {specs[k].size} value(s), got shape {v.shape}"
-                )
-            merged[k] = v.reshape(-1)
-        return merged
 
     def image(fields):
         return fields[0] if channels == 0 else jnp.stack(fields, axis=-1)
@@ -70,15 +53,7 @@ def jax_function(program, width=None, height=None, method="ad", *, shape=None, s
         cot_fields = [cot] if channels == 0 else [cot[..., c] for c in range(channels)]
         inputs = {f"cot:{i}": c for i, c in enumerate(cot_fields)}
         _, sums = backward(full_params(params), inputs, noise_seed)
-        grads, k = {}, 0
-        for spec in program.params:
-            part = jnp.stack(sums[k : k + spec.size])
-            k += spec.size
-            if spec.name in params:
-                grads[spec.name] = part.reshape(jnp.shape(params[spec.name])).astype(
-                    jnp.result_type(params[spec.name], jnp.float32)
-                )
-        return (grads, None)  # the seed is not differentiable
+        return (grads_of(program, params, sums), None)  # the seed is not differentiable
 
     f_seeded.defvjp(f_fwd, f_bwd)
 
@@ -89,3 +64,42 @@ def jax_function(program, width=None, height=None, method="ad", *, shape=None, s
     f.program = program
     f.shape = dims
     return f
+
+
+def params_merger(program):
+    """`params -> every parameter as a flat float32 vector`: the user's values (checked against
+    the declarations) over the defaults."""
+    defaults = {p.name: np.asarray(p.default, dtype=np.float32) for p in program.params}
+    specs = {p.name: p for p in program.params}
+
+    def full_params(params):
+        unknown = [k for k in params if k not in specs]
+        if unknown:
+            raise ParamError(
+                f"program {program.name!r} has no parameter {unknown}; it has {list(specs)}"
+            )
+        merged = dict(defaults)
+        for k, v in params.items():
+            v = jnp.asarray(v, dtype=jnp.float32)
+            if v.size != specs[k].size:
+                raise ParamError(
+                    f"parameter {k!r} takes {specs[k].size} value(s), got shape {v.shape}"
+                )
+            merged[k] = v.reshape(-1)
+        return merged
+
+    return full_params
+
+
+def grads_of(program, params, sums):
+    """The summed adjoint densities (one per parameter component, in declaration order) as a
+    dict shaped like `params`: only the parameters the caller passed get a gradient."""
+    grads, k = {}, 0
+    for spec in program.params:
+        part = jnp.stack(sums[k : k + spec.size])
+        k += spec.size
+        if spec.name in params:
+            grads[spec.name] = part.reshape(jnp.shape(params[spec.name])).astype(
+                jnp.result_type(params[spec.name], jnp.float32)
+            )
+    return grads
