@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from typing import cast
 
 import numpy as np
 
@@ -28,7 +29,7 @@ from dirax.audio.registry import OSCILLATORS, count, declarations
 from dirax.dsl import functions as dx
 from dirax.dsl.choice import choice
 from dirax.errors import ParamError
-from dirax.program import Program
+from dirax.program import Program, Step
 from dirax.transforms.resample import Resample
 
 TWO_PI = 2.0 * math.pi
@@ -133,7 +134,8 @@ class AudioProgram(Program):
 
     def __init__(self, fn, params, name, *, rate: float, options: SynthOptions, duration: float):
         rate = _checked_rate(rate)
-        super().__init__(fn, params, ("t",), name, passes=(Resample((1.0 / rate,)),))
+        seconds = cast(Step, Resample((1.0 / rate,)))  # t = (i + 0.5) / rate
+        super().__init__(fn, params, ("t",), name, passes=(seconds,))
         self.rate = rate
         self.options = options
         self.duration = duration
