@@ -164,3 +164,40 @@ def test_all_sine_voice_adelta_equals_ad(smooth_cotangent):
     b = grads(program, VOICE_PARAMS, smooth_cotangent, "ad")
     for k in CONTINUOUS:
         assert float(a[k]) == pytest.approx(float(b[k]), rel=1e-9, abs=1e-9)
+
+
+def ranged_voice():
+    """The square/saw voice with declared ranges (the metric's segment is in range units)."""
+
+    @dx.program(
+        params={
+            "f": dx.param(0.011, lo=0.005, hi=0.02),
+            "ratio": dx.param(1.37, lo=0.5, hi=4.0),
+            "index": dx.param(2.1, lo=0.0, hi=5.0),
+            "phi0": dx.param(0.2, lo=0.0, hi=1.0),
+        },
+        axes=("t",),
+        name="ranged_voice",
+    )
+    def program(t, p):
+        m = p.index * WAVEFORM_FUNCTIONS["saw"](p.ratio * p.f * t)
+        return WAVEFORM_FUNCTIONS["square"](p.f * t + p.phi0 + m / (2 * np.pi))
+
+    return program
+
+
+def test_gradient_theorem_metric_along_t():
+    """§2.9 (Eqs. 2.55-2.57) on a random segment, kernel U[-1, 1] samples in time: Aδ's error is
+    at least 5x smaller than AD's (measured: 5.4e-4 against 8.8e-3)."""
+    from dirax.optimize.metrics import gradient_errors
+
+    result = gradient_errors(
+        ranged_voice(),
+        None,
+        ("adelta", "ad"),
+        shape=(256,),
+        rhs_samples=4000,
+        lhs_samples=256,
+        seed=0,
+    )
+    assert 5 * result["adelta"].mean < result["ad"].mean
