@@ -201,3 +201,25 @@ def test_gradient_theorem_metric_along_t():
         seed=0,
     )
     assert 5 * result["adelta"].mean < result["ad"].mean
+
+
+def test_tiles_along_t_give_the_untiled_gradient():
+    """Aδ reads neighbours along t; tiles of 500 samples (each with its halo) over 2048 give the
+    one-tile result, so long clips can be evaluated with bounded memory."""
+    import jax.numpy as jnp
+
+    from dirax.backends import jax as jax_backend
+    from dirax.compile import compile_graph
+    from dirax.dsl.params import resolve
+
+    program = voice("square", "saw")
+    graph = compile_graph(program, "adelta")
+    values = {
+        k: jnp.asarray(v, jnp.float32)
+        for k, v in resolve(program.params, VOICE_PARAMS, program.name).items()
+    }
+    cot = {"cot:0": jnp.asarray(np.cos(np.arange(N) * 0.01), jnp.float32)}
+    whole = jax_backend.lower(graph, (N,), tile_samples=N)(values, cot, 0)[1]
+    tiled = jax_backend.lower(graph, (N,), tile_samples=500)(values, cot, 0)[1]
+    assert np.all(np.abs(np.asarray(whole)) > 1e-3)  # every parameter gets a gradient
+    np.testing.assert_allclose(np.asarray(tiled), np.asarray(whole), rtol=1e-4, atol=1e-3)
