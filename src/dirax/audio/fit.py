@@ -156,7 +156,7 @@ def fit(
     `deep` plugs in a deep-feature loss (off by default). Other keywords go to
     `AudioFitConfig` (learning_rate, early_termination, terminate_fraction, time_limit, ...).
     """
-    working_rate = int(rate or getattr(synth, "rate", DEFAULT_RATE))
+    working_rate = int(rate if rate is not None else getattr(synth, "rate", DEFAULT_RATE))
     windows = tuple(options.pop("windows", WINDOWS))
     target = target_of(target, working_rate, max(windows))
     for note in target.notes:
@@ -211,10 +211,10 @@ def _config(synth, target: Target, restarts, iters, seed, method, windows, optio
 
 def _fingerprint(synth, target: Target, config: AudioFitConfig) -> dict:
     digest = hashlib.sha256(np.round(target.audio * 32767).astype(np.int16).tobytes()).hexdigest()
-    synth_options = getattr(synth, "options", None)
+    to_dict = getattr(getattr(synth, "options", None), "to_dict", None)
     return {
         "synth": getattr(synth, "name", "synth"),
-        "options": synth_options.to_dict() if hasattr(synth_options, "to_dict") else None,
+        "options": to_dict() if to_dict is not None else None,
         "target_sha256": digest[:16],
         **{
             k: v
@@ -273,6 +273,8 @@ class _Progress:
         )
 
     def show(self, state: LoopState, loss) -> None:
+        if self.bar is None:
+            return
         running = state.status == RUNNING
         median = float(np.nanmedian(np.where(running, loss, np.nan))) if running.any() else np.nan
         self.bar.set_postfix_str(

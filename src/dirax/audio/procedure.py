@@ -16,6 +16,7 @@ import dataclasses
 import json
 import time
 import zipfile
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -287,10 +288,10 @@ class LoopHooks:
     """What the loop reports to: progress(state, loss), log(message), checkpoint(state),
     stop_requested() (checked between iterations)."""
 
-    progress: object = lambda state, loss: None
-    log: object = lambda message: None
-    checkpoint: object = None
-    stop_requested: object = lambda: False
+    progress: Callable[[LoopState, np.ndarray], None] = lambda state, loss: None
+    log: Callable[[str], None] = lambda message: None
+    checkpoint: Callable[[LoopState], object] | None = None
+    stop_requested: Callable[[], bool] = lambda: False
 
 
 def _sync(state: LoopState, u, opt_state) -> None:

@@ -24,11 +24,11 @@ SPECTROGRAM_WINDOW, SPECTROGRAM_HOP = 1024, 256
 
 def params_document(result, params: dict) -> dict:
     """params.json: the synth and its options, the working rate and length, the values."""
-    options = getattr(result.synth, "options", None)
+    to_dict = getattr(getattr(result.synth, "options", None), "to_dict", None)
     return {
         "format": PARAMS_FORMAT,
         "synth": "fm" if hasattr(result.synth, "branches") else getattr(result.synth, "name", "?"),
-        "options": options.to_dict() if hasattr(options, "to_dict") else {},
+        "options": to_dict() if to_dict is not None else {},
         "rate": int(result.target.rate),
         "samples": int(len(result.target.audio)),
         "params": params,
