@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import soundfile
 
-from dirax.audio import fit as audio_fit
+from dirax.audio import matching as audio_fit
 from dirax.audio import procedure
 from dirax.optimize.space import ParamSpace
 from tests.audio import toy

@@ -11,7 +11,7 @@ import pytest
 import soundfile
 
 import dirax as dx
-from dirax.audio import fit as audio_fit
+from dirax.audio import matching as audio_fit
 from dirax.audio import wav
 from dirax.cli.main import main
 from dirax.errors import AudioError

@@ -29,8 +29,8 @@ from __future__ import annotations
 
 from dirax.audio import filters
 from dirax.audio.clamp import clamp_params, clamp_rule
-from dirax.audio.fit import AudioFitInterrupted, AudioFitResult, fit
 from dirax.audio.losses import DeepFeatureLoss, SpectralLoss
+from dirax.audio.matching import AudioFitInterrupted, AudioFitResult, fit
 from dirax.audio.options import WAVEFORMS, SynthOptions, synth_options
 from dirax.audio.sampling import random_start, sample_params
 from dirax.audio.synth import AudioProgram, fm_synth, readout, waveforms

@@ -1,7 +1,7 @@
 """The sound-matching loop (dissertation §4.3): batched restarts, Adam, Pareto-rank early
 termination, checkpoints.
 
-Between `audio.fit` (which reads the target and writes the outputs) and the synth: every
+Between `audio.matching` (which reads the target and writes the outputs) and the synth: every
 restart is one row of a batch and one jitted, `jax.vmap`ped step renders all of them through
 `dx.jax_function` (gradient by Aδ or plain AD), filters the branches in the frequency domain
 (`filters.branch_responses`, for the FM synth), takes the §4.3.2 loss (`audio.losses`) and

@@ -2,7 +2,7 @@
 and the post-convergence selection of the four results a listener hears.
 
 Sits between the fit loop (`audio.procedure`, which calls `terminate` at its checkpoints) and
-the outputs (`audio.fit` writes best.wav, best_2.wav ... from `select_results`). Pure NumPy on
+the outputs (`audio.matching` writes best.wav, best_2.wav ... from `select_results`). Pure NumPy on
 small tables, so the same functions replay a logged run post hoc (`simulate_termination`).
 
 Decisions (docs/audio.md, decisions 14 and 15):

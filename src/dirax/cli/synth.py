@@ -1,7 +1,7 @@
 """The `dirax synth-fit` and `dirax synth-render` commands: argument parsing and printing only.
 
 Part of the command line (`dirax.cli.main` registers `add_parser`); the work is done by
-`dirax.audio.fit.fit` (sound matching, ch. 4) and the synth's `render`. SYNTH is `fm` (the
+`dirax.audio.matching.fit` (sound matching, ch. 4) and the synth's `render`. SYNTH is `fm` (the
 FM synth of Figure 4.1, `dx.audio.fm_synth`, its module switches from `--options FILE`) or a
 dirax program over one axis in a .py file.
 """
@@ -69,7 +69,7 @@ def print_fit(result, out) -> None:
 
 
 def cmd_synth_fit(args, out) -> int:
-    from dirax.audio.fit import AudioFitInterrupted, fit
+    from dirax.audio.matching import AudioFitInterrupted, fit
     from dirax.audio.wav import load_target
 
     out_dir = _out_folder(args)
