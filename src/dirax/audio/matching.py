@@ -39,7 +39,7 @@ from dirax.audio.procedure import (
 )
 from dirax.audio.select import select_results
 from dirax.audio.wav import DEFAULT_RATE, Target, load_target, prepare_target
-from dirax.errors import AudioError
+from dirax.errors import AudioError, FitError
 
 
 class AudioFitInterrupted(AudioError):
@@ -236,9 +236,7 @@ def _start(objective: Objective, init, out, resume: bool, fingerprint) -> LoopSt
             if init is None
             else space.inits_from(init, config.restarts, rng)
         )
-    except Exception as error:  # FitError from ParamSpace: same message, audio class
-        if isinstance(error, AudioError):
-            raise
+    except FitError as error:  # ParamSpace's message, as the audio class
         raise AudioError(str(error)) from None
     return initial_state(objective, inits)
 

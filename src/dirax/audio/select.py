@@ -9,7 +9,8 @@ Decisions (docs/audio.md, decisions 14 and 15):
 - objectives are the three non-deep terms (spectral L2, log-mel L2, W1), each summed over the
   three windows: a 3-objective non-dominated sorting; rank 1 = the non-dominated front;
 - the text's threshold `rank > ceil(max_rank)` terminates nothing; the fraction it lost is a
-  setting, default 0.5: terminate rank > ceil(fraction · max_rank) among the running restarts;
+  setting, default 0.75 (0.5 stopped nearly every restart early in short fits): terminate
+  rank > ceil(fraction · max_rank) among the running restarts;
 - checks at iteration 200, then every 100 (scaled down for short budgets, `check_iterations`);
 - terminated restarts are not selected; the selection drops results with L2 at window 2048
   more than 2 x the lowest, then ranks the rest by the λ-weighted W + L2 + log-mel at 2048.
