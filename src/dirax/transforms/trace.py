@@ -1,0 +1,154 @@
+"""The program-trace transform (spec ch. 6 §2): a graph whose outputs are its kept intermediates.
+
+An IR -> IR pass, registered in `dirax.compile` as the transform "trace_features" (the pass
+named "trace" is the first one, tracing Python to IR; this one runs after it). Its output
+graph returns, per sample, one float per *channel*: the program's own outputs first (the RGB,
+always kept), then every intermediate scalar that survives the reductions of §6.3.2, in the
+post-order depth-first order of `Graph.nodes` (sources before users, deterministic):
+
+    constants       CONST nodes are dropped (a parameter is kept: it varies between images)
+    duplicates      structurally equal nodes are one node already (the builder hash-conses
+                    them when the program is traced), so each value appears once
+    affine          y = x + c, x - c, c - x, c·x, x / c, -x, x + x, and the 0/1 float view
+                    select(b, c1, c0) of a bool b carry nothing x does not: y is dropped, x kept
+    loops           an iterative-improvement loop (§6.3.2 Defs 16-19) logs its last
+                    iteration only. `dx.raymarch` loops are one by construction (t_n = t_{n-1}
+                    + sdf(...), Def 16; the hit, normal and label are functions of the final
+                    t, Def 17): every node only read through the loop's t / hit / invalid
+                    (its unrolled iterations) is dropped; t, hit and the SDF re-traced at
+                    the final position stay. A Python loop (unrolled when traced, e.g. the
+                    Mandelbrot escape loop) is not such a loop: all iterations are kept
+    subsample       every n-th remaining intermediate, n = argmin |outputs + ceil(M / n) -
+                    target| (ties: the smaller n; target 200), order preserved
+
+Both branches of every select are ordinary nodes of the graph, so both are in the trace.
+Loops are unrolled to their bound when traced; an iteration after termination carries the
+previous value through the program's own select(done, old, new), i.e. the final-iteration fill
+of §6.5.6 (`fill="final"`, the default). `fill="zero"` is the emulation mode of §6.3.1: a
+channel computed only for one branch of a select (its exclusive cone) is 0 where that branch
+is not taken, AND-ed over nested selects; the program outputs are unchanged.
+
+Built-in internals (§6.3.2 b): the DSL's built-ins (smoothstep, normalize, ...) create plain
+nodes, so their internals are traced like the user's own arithmetic, except the raymarch SDF
+iterations (dropped with the loop). A bool channel is returned as 0.0 / 1.0.
+
+`trace_layout(graph, options)` says what is kept (the channels, with node id, op and the
+user's source line, and the count after each reduction: `dirax trace info`);
+`trace_features(graph, options)` builds the graph. `docs/traces.md` describes both.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+from dataclasses import dataclass
+
+from dirax.errors import DiraxError
+from dirax.ir.graph import Graph, GraphRecord, copy_into
+from dirax.ir.node import GraphBuilder, Node, SourceLoc
+from dirax.ir.ops import DType, Op
+from dirax.ir.verify import verify
+
+DEFAULT_TARGET = 200  # §6.3.2 (d): the subsampled trace length closest to 200
+FILLS = ("final", "zero")
+AFFINE_OPS = frozenset({Op.ADD, Op.SUB, Op.MUL, Op.DIV})
+
+
+class TraceFeaturesError(DiraxError):
+    """A program cannot be traced into features: no intermediate values, bad options, or a
+    trace too large to render at the requested size."""
+
+
+class TraceLayoutError(TraceFeaturesError):
+    """Data fitted to one trace layout (a whitening file, a checkpoint) used with another."""
+
+
+@dataclass(frozen=True)
+class TraceOptions:
+    """What the trace keeps: `target` channels after subsampling (None: no subsampling, the
+    whole reduced trace, e.g. boids), `fill` "final" (unused iterations / untaken branches
+    carry the program's own values) or "zero" (the §6.3.1 emulation mode)."""
+
+    target: int | None = DEFAULT_TARGET
+    fill: str = "final"
+
+    def __post_init__(self):
+        if self.fill not in FILLS:
+            raise TraceFeaturesError(f"fill must be one of {', '.join(FILLS)}, got {self.fill!r}")
+        if self.target is not None and (
+            isinstance(self.target, bool) or not isinstance(self.target, int) or self.target < 1
+        ):
+            raise TraceFeaturesError(
+                f"target must be a positive channel count or None, got {self.target!r}"
+            )
+
+
+@dataclass(frozen=True)
+class Channel:
+    """One feature of the trace: the value of node `node_id` (op `op`, created at `loc` in the
+    user's code) at each sample; `role` is "output" (the program's own output) or
+    "intermediate"."""
+
+    index: int
+    node_id: int
+    op: str
+    dtype: str
+    role: str
+    loc: SourceLoc | None
+
+    @property
+    def where(self) -> str:
+        """The user's source line, `file.py:12: code`, or "?" where none was recorded."""
+        if self.loc is None:
+            return "?"
+        text = f"{os.path.basename(self.loc.file)}:{self.loc.line}"
+        return f"{text}: {self.loc.code}" if self.loc.code else text
+
+    @property
+    def name(self) -> str:
+        """The output name of the channel in the trace graph: `c3 %17 mul @ shader.py:12`."""
+        line = "?" if self.loc is None else f"{os.path.basename(self.loc.file)}:{self.loc.line}"
+        return f"c{self.index} %{self.node_id} {self.op} @ {line}"
+
+    def describe(self) -> str:
+        return f"c{self.index:<4} %{self.node_id:<6} {self.op:<8} {self.role:<12} {self.where}"
+
+
+@dataclass(frozen=True)
+class TraceLayout:
+    """What `trace_features` keeps of a graph: `channels` (outputs first), the channel count
+    after each reduction (`stages`: (label, count) in order), the subsampling `stride` n."""
+
+    graph_name: str
+    options: TraceOptions
+    channels: tuple[Channel, ...]
+    stages: tuple[tuple[str, int], ...]
+    stride: int
+    outputs: int  # how many channels are the program's outputs (the first ones)
+
+    def __len__(self) -> int:
+        return len(self.channels)
+
+    @property
+    def fingerprint(self) -> str:
+        """A short hash of the layout (program, each channel's node, op and source line,
+        options): data fitted to one layout (whitening, a checkpoint) checks it."""
+        h = hashlib.sha256(self.graph_name.encode())
+        h.update(repr((self.options.target, self.options.fill)).encode())
+        for c in self.channels:
+            line = None if c.loc is None else (os.path.basename(c.loc.file), c.loc.line)
+            h.update(repr((c.node_id, c.op, c.role, line)).encode())
+        return h.hexdigest()[:16]
+
+
+def trace_layout(graph: Graph, options: TraceOptions | None = None) -> TraceLayout:
+    """The channels `trace_features(graph, options)` returns and the count after each
+    reduction. Raises TraceFeaturesError when nothing but the outputs would be left."""
+    raise NotImplementedError  # filled in by the next commit
+
+
+def trace_features(graph: Graph, options: TraceOptions | None = None) -> Graph:
+    """`graph` with one float output per channel of `trace_layout(graph, options)` (outputs
+    named by `Channel.name`); under fill="zero", untaken-branch channels are 0."""
+    raise NotImplementedError  # filled in by the next commit
