@@ -65,6 +65,7 @@ if TYPE_CHECKING:
         UnsupportedOpError,
     )
     from dirax.export import export_glsl, export_glsl_animation
+    from dirax.learn.features import TracedProgram, trace
     from dirax.optimize import metrics
     from dirax.optimize.session import FitInterrupted, FitResult, fit
     from dirax.program import Program, program
@@ -122,6 +123,7 @@ _SOURCES: dict[str, tuple[str, ...]] = {
         "UnsupportedOpError",
     ),
     "dirax.export": ("export_glsl", "export_glsl_animation"),
+    "dirax.learn.features": ("TracedProgram", "trace"),
     "dirax.optimize": ("metrics",),
     "dirax.optimize.session": ("FitInterrupted", "FitResult", "fit"),
     "dirax.program": ("Program", "program"),
@@ -192,6 +194,7 @@ __all__ = [
     "RaymarchingLoop",
     "SceneError",
     "TraceError",
+    "TracedProgram",
     "TuneError",
     "TuneResult",
     "UnsupportedOpError",
@@ -236,6 +239,7 @@ __all__ = [
     "sqrt",
     "step",
     "tan",
+    "trace",
     "tune_smoothing",
     "vec2",
     "vec3",

@@ -9,7 +9,8 @@ followed by `verify`:
 
     trace                  the program's traced, verified IR (`dsl.program`)
     offset                 the grid shifted by the `__offset` parameter    (options.offsets)
-    ad | adelta | smooth   the transform `options.transform`, with its options
+    ad | adelta | smooth | trace_features
+                           the transform `options.transform`, with its options
     fields                 chosen outputs returned per sample, not summed  (options.fields)
 
 then `lower` asks the backend `options.backend` for a function over the grid `options.shape`.
@@ -46,11 +47,17 @@ from dirax.transforms.adelta import AdeltaOptions, adelta_transform
 from dirax.transforms.offset import with_axis_offsets
 from dirax.transforms.reverse import field_outputs
 from dirax.transforms.smooth import SmoothOptions, smooth_transform
+from dirax.transforms.trace import TraceOptions, trace_features
 
 # transform name -> IR -> IR function; later transforms (trace) add entries
-TRANSFORMS = {"ad": ad_transform, "adelta": adelta_transform, "smooth": smooth_transform}
+TRANSFORMS = {
+    "ad": ad_transform,
+    "adelta": adelta_transform,
+    "smooth": smooth_transform,
+    "trace_features": trace_features,  # ch. 6: every kept intermediate as an output
+}
 # transform name -> the CompileOptions field holding its options (passed as second argument)
-TRANSFORM_OPTIONS = {"adelta": "adelta", "smooth": "smoothing"}
+TRANSFORM_OPTIONS = {"adelta": "adelta", "smooth": "smoothing", "trace_features": "trace_features"}
 ALL_FIELDS = "all"  # options.fields: every output of the graph, per sample
 
 
@@ -66,6 +73,7 @@ class CompileOptions:
     transform: str | None = None
     adelta: AdeltaOptions = field(default_factory=AdeltaOptions)
     smoothing: SmoothOptions = field(default_factory=SmoothOptions)
+    trace_features: TraceOptions = field(default_factory=TraceOptions)
     offsets: bool = False
     fields: tuple[int, ...] | str | None = None
     backend: str = "jax"
@@ -346,3 +354,43 @@ def evaluate(
     if hasattr(module, "lower"):  # built once per graph and grid; `evaluate` then reuses it
         lower(program, options, cache=cache)
     return module.evaluate(graph, shape, params, inputs, seed=seed, check=check, dtype=dtype)
+
+
+_REGION_FUNCTIONS: OrderedDict = OrderedDict()  # (graph id, region shape) -> (graph, function)
+
+
+def lower_region(graph: Graph, region_shape, cache: CompileCache | None = None):
+    """A jitted `fn(params, origin, seed) -> (outputs, *array shape)` float32 array: every
+    output of `graph` over a region of `region_shape` samples (axis order) whose first sample
+    has grid index `origin` (an int32 vector, one per axis). AXIS and RANDOM read the global
+    index, so blocks of a grid give the values the whole grid gives there (neighbour reads
+    clamp at the region's edge: pad a block by the stencil radius). JAX backend; kept for the
+    last 16 graphs and shapes, counted as "lower"."""
+    key = (id(graph), tuple(region_shape))
+    found = _REGION_FUNCTIONS.get(key)
+    if found is not None and found[0] is graph:
+        _REGION_FUNCTIONS.move_to_end(key)
+        return found[1]
+    cache = CACHE if cache is None else cache
+
+    def build():
+        import jax
+        import jax.numpy as jnp
+
+        from dirax.backends.common import check_supported
+        from dirax.backends.jax.dense import region_values
+        from dirax.backends.jax.lowering import SUPPORTED
+
+        check_supported(graph, SUPPORTED, "jax")
+        shape = tuple(region_shape)
+
+        def run(params, origin, seed):
+            return jnp.stack(region_values(graph, shape, origin, params, {}, seed))
+
+        return jax.jit(run)
+
+    fn = cache.build("lower", build)
+    _REGION_FUNCTIONS[key] = (graph, fn)
+    while len(_REGION_FUNCTIONS) > 16:
+        _REGION_FUNCTIONS.popitem(last=False)
+    return fn

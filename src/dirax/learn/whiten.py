@@ -30,6 +30,9 @@ DISCRETE_MAX = 10  # a channel with at most this many distinct finite values is 
 CLIP = 2.0  # whitened values are clipped to [-CLIP, CLIP]
 
 
+FORMAT = "dirax-whitening-1"
+
+
 @dataclass(frozen=True)
 class Whitening:
     """Per-channel affine map and clamp range fitted by `fit_whitening`."""
@@ -41,20 +44,100 @@ class Whitening:
     bias: np.ndarray
     discrete: np.ndarray  # (N,) bool: <= 10 distinct values, not clamped
 
+    def __len__(self) -> int:
+        return len(self.lo)
+
+    def check(self, fingerprint: str | None, channels: int | None = None) -> None:
+        """Refuse a trace of another layout (TraceLayoutError), saying what to do."""
+        if fingerprint is not None and fingerprint != self.fingerprint:
+            raise TraceLayoutError(
+                f"this whitening was fitted for trace layout {self.fingerprint}, but the trace "
+                f"has layout {fingerprint} (another program, target or fill); fit a new one "
+                "on raw renders of this trace (TracedProgram.fit_whitening)"
+            )
+        if channels is not None and channels != len(self):
+            raise TraceLayoutError(
+                f"this whitening has {len(self)} channels but the trace has {channels}; fit a "
+                "new one on raw renders of this trace"
+            )
+
     def apply(self, raw: np.ndarray, fingerprint: str | None = None) -> np.ndarray:
         """Whitened float32 features of the same shape as `raw` (..., N), in [-2, 2]."""
-        raise NotImplementedError
+        raw = np.asarray(raw, dtype=np.float32)
+        self.check(fingerprint, raw.shape[-1])
+        lo, scale, bias = (a.astype(np.float32) for a in (self.lo, self.scale, self.bias))
+        with np.errstate(invalid="ignore", over="ignore"):
+            filled = np.where(np.isnan(raw), lo, raw)  # NaN -> the low end of the range
+            out = np.clip(filled * scale + bias, -CLIP, CLIP)
+        # inf * 0 (a constant channel) is NaN: such a value lies off the range on its side
+        return np.where(np.isnan(out), np.sign(filled) * CLIP, out).astype(np.float32)
 
     def save(self, path) -> None:
         """Write a small .npz (the arrays, the fingerprint, the constants used)."""
-        raise NotImplementedError
+        with open(path, "wb") as f:
+            np.savez(
+                f,
+                format=np.array(FORMAT),
+                fingerprint=np.array(self.fingerprint),
+                lo=self.lo,
+                hi=self.hi,
+                scale=self.scale,
+                bias=self.bias,
+                discrete=self.discrete,
+            )
+
+
+def _channel_range(
+    values: np.ndarray, percentile: float, gamma: float
+) -> tuple[float, float, bool]:
+    """(lo, hi, discrete) of one channel's training values (any shape, raw)."""
+    finite = values[np.isfinite(values)]
+    if finite.size == 0:
+        return 0.0, 0.0, True
+    distinct = np.unique(finite)
+    if len(distinct) <= DISCRETE_MAX:
+        return float(distinct[0]), float(distinct[-1]), True
+    p0, p1 = np.percentile(finite, [percentile, 100.0 - percentile])
+    spread = p1 - p0
+    return float(p0 - gamma * spread), float(p1 + gamma * spread), False
 
 
 def fit_whitening(samples, fingerprint: str, percentile=PERCENTILE, gamma=GAMMA) -> Whitening:
     """Statistics of raw trace renders `samples` ((..., N) array or a list of them)."""
-    raise NotImplementedError
+    arrays = [
+        np.asarray(s, dtype=np.float64)
+        for s in (samples if isinstance(samples, list | tuple) else [samples])
+    ]
+    if not arrays or any(a.ndim < 1 for a in arrays) or len({a.shape[-1] for a in arrays}) != 1:
+        raise TraceLayoutError(
+            "fit_whitening takes raw trace renders of one trace, each (..., N) with the same N"
+        )
+    flat = np.concatenate([a.reshape(-1, a.shape[-1]) for a in arrays])
+    n = flat.shape[1]
+    lo, hi, discrete = np.zeros(n), np.zeros(n), np.zeros(n, dtype=bool)
+    for c in range(n):
+        lo[c], hi[c], discrete[c] = _channel_range(flat[:, c], percentile, gamma)
+    width = hi - lo
+    # x' = 2 (x - lo) / (hi - lo) - 1; a constant channel (hi == lo) is shifted to 0
+    scale = np.where(width > 0, 2.0 / np.where(width > 0, width, 1.0), 1.0)
+    bias = np.where(width > 0, -lo * scale - 1.0, -lo)
+    return Whitening(fingerprint, lo, hi, scale, bias, discrete)
 
 
 def load_whitening(path, fingerprint: str | None = None) -> Whitening:
     """A saved whitening; TraceLayoutError when `fingerprint` is given and differs."""
-    raise NotImplementedError
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            if str(data["format"]) != FORMAT:
+                raise KeyError("format")
+            w = Whitening(
+                str(data["fingerprint"]),
+                *(np.asarray(data[k]) for k in ("lo", "hi", "scale", "bias", "discrete")),
+            )
+    except (OSError, ValueError, KeyError) as e:
+        raise TraceLayoutError(
+            f"{path} is not a whitening file written by Whitening.save ({e}); fit one with "
+            "TracedProgram.fit_whitening"
+        ) from None
+    w.check(fingerprint)
+    return w

@@ -142,13 +142,154 @@ class TraceLayout:
         return h.hexdigest()[:16]
 
 
+def _affine_source(node: Node) -> Node | None:
+    """x when `node` is x + c, x - c, c - x, c·x, x / c, -x, x + x or select(x, c1, c0) with
+    x not constant (a constant offset or scaling of its neighbour x), else None."""
+    src = node.src
+    if node.op is Op.NEG:
+        return src[0]
+    if node.op in AFFINE_OPS:
+        a, b = src
+        if node.op is Op.ADD and a is b:
+            return a
+        if b.op is Op.CONST and a.op is not Op.CONST:
+            return a if not (node.op is Op.DIV and b.arg == 0.0) else None
+        if a.op is Op.CONST and b.op is not Op.CONST and node.op is not Op.DIV:
+            return b
+    if node.op is Op.SELECT and src[1].op is Op.CONST and src[2].op is Op.CONST:
+        return src[0]
+    return None
+
+
+def _reached(roots, blocked: frozenset[int], cut_edge: tuple[int, int] | None = None) -> set:
+    """Ids of the nodes reached from `roots` going to sources, without expanding the nodes in
+    `blocked` (they are reached, their sources not through them) nor the edge `cut_edge`
+    (node id, source slot)."""
+    seen: set[int] = set()
+    stack = list(roots)
+    while stack:
+        node = stack.pop()
+        if node.id in seen:
+            continue
+        seen.add(node.id)
+        if node.id in blocked:
+            continue
+        for slot, s in enumerate(node.src):
+            if cut_edge is not None and (node.id, slot) == cut_edge:
+                continue
+            if s.id not in seen:
+                stack.append(s)
+    return seen
+
+
+def loop_iterations(graph: Graph) -> set[int]:
+    """Ids of the unrolled iterations of the graph's iterative-improvement loops (its
+    `dx.raymarch` records): the nodes read only through a loop's t, hit or invalid."""
+    loops = graph.record.loops
+    if not loops:
+        return set()
+    cuts = [n for loop in loops for n in (loop.t, loop.hit, loop.invalid)]
+    outside = _reached(graph.outputs, frozenset(n.id for n in cuts))
+    below = _reached(cuts, frozenset()) - {n.id for n in cuts}
+    return below - outside
+
+
+def _subsample_stride(outputs: int, pool: int, target: int | None) -> int:
+    """n = argmin_n |outputs + ceil(pool / n) - target| (the smaller n on ties)."""
+    if target is None or pool == 0:
+        return 1
+    return min(range(1, pool + 1), key=lambda n: (abs(outputs + math.ceil(pool / n) - target), n))
+
+
+def _channel(index: int, node: Node, role: str) -> Channel:
+    return Channel(index, node.id, node.op.name.lower(), node.dtype.value, role, node.loc)
+
+
 def trace_layout(graph: Graph, options: TraceOptions | None = None) -> TraceLayout:
     """The channels `trace_features(graph, options)` returns and the count after each
     reduction. Raises TraceFeaturesError when nothing but the outputs would be left."""
-    raise NotImplementedError  # filled in by the next commit
+    options = TraceOptions() if options is None else options
+    outputs = list(dict.fromkeys(graph.outputs))  # an output repeated is one channel
+    output_ids = {n.id for n in outputs}
+    nodes = [n for n in graph.nodes if n.id not in output_ids]
+    stages = [("nodes (duplicates merged when traced)", len(graph.nodes))]
+    nodes = [n for n in nodes if n.op is not Op.CONST]
+    stages.append(("without constants", len(outputs) + len(nodes)))
+    nodes = [n for n in nodes if _affine_source(n) is None]
+    stages.append(("without constant offsets and scalings", len(outputs) + len(nodes)))
+    iterations = loop_iterations(graph)
+    nodes = [n for n in nodes if n.id not in iterations]
+    stages.append(("last iteration of iterative-improvement loops", len(outputs) + len(nodes)))
+    if not nodes:
+        raise TraceFeaturesError(
+            f"program {graph.name!r} has no intermediate values to trace: its outputs are "
+            "computed directly from constants, parameters and the pixel coordinates, so a trace "
+            "would hold nothing but the output itself; trace a program that computes something"
+        )
+    stride = _subsample_stride(len(outputs), len(nodes), options.target)
+    nodes = nodes[::stride]
+    stages.append(
+        (f"uniform subsample (every n-th, n = {stride}; outputs kept)", len(outputs) + len(nodes))
+    )
+    channels = [_channel(i, n, "output") for i, n in enumerate(outputs)]
+    channels += [_channel(len(outputs) + i, n, "intermediate") for i, n in enumerate(nodes)]
+    return TraceLayout(graph.name, options, tuple(channels), tuple(stages), stride, len(outputs))
+
+
+def branch_masks(graph: Graph, wanted: set[int]) -> dict[int, list[tuple[Node, bool]]]:
+    """For each node id in `wanted`: the (condition, branch) of every select whose `branch`
+    operand (True: the a of select(c, a, b)) it is computed for alone (every path from it to
+    an output passes through that operand)."""
+    masks: dict[int, list[tuple[Node, bool]]] = {i: [] for i in wanted}
+    for node in graph.nodes:
+        if node.op is not Op.SELECT:
+            continue
+        for slot, taken in ((1, True), (2, False)):
+            outside = _reached(graph.outputs, frozenset(), (node.id, slot))
+            for i in _reached([node.src[slot]], frozenset()) - outside:
+                if i in masks:
+                    masks[i].append((node.src[0], taken))
+    return masks
+
+
+def _as_float(b: GraphBuilder, node: Node) -> Node:
+    if node.dtype is DType.BOOL:
+        return b.node(Op.SELECT, node, b.const(1.0), b.const(0.0))
+    return node
+
+
+def _zero_filled(b: GraphBuilder, value: Node, conditions, new: dict[int, Node]) -> Node:
+    """`value` where every (condition, branch) holds, else 0 (§6.3.1's emulation fill)."""
+    mask = None
+    for cond, taken in conditions:
+        c = new[cond.id] if taken else b.node(Op.NOT, new[cond.id])
+        mask = c if mask is None else b.node(Op.AND, mask, c)
+    return value if mask is None else b.node(Op.SELECT, mask, value, b.const(0.0))
 
 
 def trace_features(graph: Graph, options: TraceOptions | None = None) -> Graph:
     """`graph` with one float output per channel of `trace_layout(graph, options)` (outputs
     named by `Channel.name`); under fill="zero", untaken-branch channels are 0."""
-    raise NotImplementedError  # filled in by the next commit
+    options = TraceOptions() if options is None else options
+    layout = trace_layout(graph, options)
+    b = GraphBuilder()
+    new = copy_into(b, graph)
+    kept = {c.node_id for c in layout.channels if c.role == "intermediate"}
+    masks = branch_masks(graph, kept) if options.fill == "zero" else {}
+    outs = []
+    for c in layout.channels:
+        value = _as_float(b, new[c.node_id])
+        if c.node_id in masks:
+            value = _zero_filled(b, value, masks[c.node_id], new)
+        outs.append(value)
+    return verify(
+        Graph(
+            f"{graph.name}.trace",
+            tuple(outs),
+            graph.axes,
+            graph.params,
+            tuple(c.name for c in layout.channels),
+            graph.inputs,
+            GraphRecord(),
+        )
+    )
