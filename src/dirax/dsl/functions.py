@@ -7,7 +7,7 @@ plain numbers they compute the value directly.
 
 from __future__ import annotations
 
-from dirax.dsl.trace import active_trace, trace_error, user_location
+from dirax.dsl.trace import active_trace, builtin, trace_error, user_location
 from dirax.dsl.values import Expr, Vec, as_node, binary, is_number, power, unary, zip_vec
 from dirax.ir.ops import DType, Op
 
@@ -76,21 +76,25 @@ def pow(base, exponent):  # noqa: A001
     return _binary(Op.POW, base, exponent)
 
 
+@builtin
 def clamp(x, lo, hi):
     """min(max(x, lo), hi)."""
     return min(max(x, lo), hi)
 
 
+@builtin
 def mix(a, b, t):
     """Linear blend a + (b - a) * t (GLSL's mix)."""
     return a + (b - a) * t
 
 
+@builtin
 def step(edge, x):
     """1 where x >= edge, else 0 (GLSL's step): a jump, so discontinuous."""
     return select(x >= edge, 1.0, 0.0)
 
 
+@builtin
 def smoothstep(e0, e1, x):
     """Hermite ramp from 0 at e0 to 1 at e1 (GLSL's smoothstep)."""
     t = clamp((x - e0) / (e1 - e0), 0.0, 1.0)
@@ -139,6 +143,7 @@ def _as_vec(v, what: str) -> Vec:
     return v
 
 
+@builtin
 def dot(a, b):
     """Sum of componentwise products."""
     a, b = _as_vec(a, "dot"), _as_vec(b, "dot")
@@ -149,6 +154,7 @@ def dot(a, b):
     return total
 
 
+@builtin
 def length(v):
     """Euclidean length sqrt(dot(v, v)); a scalar's length is its absolute value."""
     if not isinstance(v, Vec):
@@ -156,11 +162,13 @@ def length(v):
     return sqrt(dot(v, v))
 
 
+@builtin
 def normalize(v):
     """v / length(v)."""
     return _as_vec(v, "normalize") / length(v)
 
 
+@builtin
 def cross(a, b):
     """The cross product of two vec3."""
     a, b = _as_vec(a, "cross"), _as_vec(b, "cross")

@@ -8,6 +8,8 @@ that take no traced argument (`dx.random`) find it through a context variable.
 from __future__ import annotations
 
 import contextvars
+import functools
+import itertools
 import linecache
 import os
 import sys
@@ -19,6 +21,9 @@ from dirax.ir.node import GraphBuilder, SourceLoc
 
 _DSL_DIR = os.path.dirname(os.path.abspath(__file__))
 _ACTIVE: contextvars.ContextVar[Trace | None] = contextvars.ContextVar("dirax_trace", default=None)
+# the outermost DSL built-in call running now ("" outside one), for SourceLoc.builtin
+_BUILTIN: contextvars.ContextVar[str] = contextvars.ContextVar("dirax_builtin", default="")
+_BUILTIN_CALLS = itertools.count()
 
 
 @dataclass
@@ -62,7 +67,25 @@ def user_location() -> SourceLoc | None:
         return None
     file = frame.f_code.co_filename
     line = frame.f_lineno
-    return SourceLoc(file, line, linecache.getline(file, line).strip())
+    return SourceLoc(file, line, linecache.getline(file, line).strip(), _BUILTIN.get())
+
+
+def builtin(fn):
+    """Mark `fn` as a DSL built-in made of several nodes (smoothstep, normalize, ...): the
+    nodes made while its outermost call runs name that call in `SourceLoc.builtin`, so a
+    program trace can log its results only (spec ch. 6 §6.3.2 b)."""
+
+    @functools.wraps(fn)
+    def call(*args, **kwargs):
+        if _BUILTIN.get():
+            return fn(*args, **kwargs)
+        token = _BUILTIN.set(f"{fn.__name__}#{next(_BUILTIN_CALLS)}")
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            _BUILTIN.reset(token)
+
+    return call
 
 
 def trace_error(message: str) -> TraceError:

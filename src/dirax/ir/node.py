@@ -34,6 +34,9 @@ class SourceLoc:
     file: str
     line: int
     code: str = ""
+    # "smoothstep#12": the node was made inside that call of a DSL built-in (a program trace,
+    # `transforms.trace`, logs only the values a built-in returns, never its internals)
+    builtin: str = ""
 
     def __str__(self) -> str:
         text = f"{self.file}:{self.line}"

@@ -7,6 +7,7 @@ always kept), then every intermediate scalar that survives the reductions of §6
 post-order depth-first order of `Graph.nodes` (sources before users, deterministic):
 
     constants       CONST nodes are dropped (a parameter is kept: it varies between images)
+    built-ins       the internals of a DSL built-in call are dropped (see below)
     duplicates      structurally equal nodes are one node already (the builder hash-conses
                     them when the program is traced), so each value appears once
     affine          y = x + c, x - c, c - x, c·x, x / c, -x, x + x, and the 0/1 float view
@@ -28,9 +29,10 @@ of §6.5.6 (`fill="final"`, the default). `fill="zero"` is the emulation mode of
 channel computed only for one branch of a select (its exclusive cone) is 0 where that branch
 is not taken, AND-ed over nested selects; the program outputs are unchanged.
 
-Built-in internals (§6.3.2 b): the DSL's built-ins (smoothstep, normalize, ...) create plain
-nodes, so their internals are traced like the user's own arithmetic, except the raymarch SDF
-iterations (dropped with the loop). A bool channel is returned as 0.0 / 1.0.
+Built-in internals (§6.3.2 b): the DSL's multi-node built-ins (smoothstep, normalize, dot,
+mix, ...) mark the nodes they make with their call (`SourceLoc.builtin`, `dsl.trace.builtin`);
+a node read only inside its own call is dropped, the values the call returns stay. A bool
+channel is returned as 0.0 / 1.0.
 
 `trace_layout(graph, options)` says what is kept (the channels, with node id, op and the
 user's source line, and the count after each reduction: `dirax trace info`);
@@ -96,19 +98,22 @@ class Channel:
     dtype: str
     role: str
     loc: SourceLoc | None
+    leaf: str = ""  # for a leaf: "axis x", "param zoom[0]", "random 3"
 
     @property
     def where(self) -> str:
-        """The user's source line, `file.py:12: code`, or "?" where none was recorded."""
+        """The user's source line, `file.py:12: code`, a leaf's name, or "?"."""
         if self.loc is None:
-            return "?"
+            return self.leaf or "?"
         text = f"{os.path.basename(self.loc.file)}:{self.loc.line}"
         return f"{text}: {self.loc.code}" if self.loc.code else text
 
     @property
     def name(self) -> str:
         """The output name of the channel in the trace graph: `c3 %17 mul @ shader.py:12`."""
-        line = "?" if self.loc is None else f"{os.path.basename(self.loc.file)}:{self.loc.line}"
+        line = self.leaf or "?"
+        if self.loc is not None:
+            line = f"{os.path.basename(self.loc.file)}:{self.loc.line}"
         return f"c{self.index} %{self.node_id} {self.op} @ {line}"
 
     def describe(self) -> str:
@@ -161,6 +166,32 @@ def _affine_source(node: Node) -> Node | None:
     return None
 
 
+def _without_affine(nodes: list[Node], outputs: set[int]) -> list[Node]:
+    """`nodes` (sources first) without those that are a constant offset or scaling of a value
+    the trace already holds (a kept channel, an output, or such a node itself); an affine view
+    of a dropped value (a built-in's internal) stays, as its stand-in."""
+    available = set(outputs)
+    kept = []
+    for node in nodes:
+        source = _affine_source(node)
+        available.add(node.id)
+        if source is None or source.id not in available:
+            kept.append(node)
+    return kept
+
+
+def builtin_internals(graph: Graph) -> set[int]:
+    """Ids of the nodes made inside a DSL built-in call (`SourceLoc.builtin`) and read only
+    inside that call: its internals, not the values it returns (§6.3.2 b)."""
+    call = {n.id: (n.loc.builtin if n.loc is not None else "") for n in graph.nodes}
+    read_outside = {o.id for o in graph.outputs}
+    for node in graph.nodes:
+        for s in node.src:
+            if call[s.id] and call[node.id] != call[s.id]:
+                read_outside.add(s.id)
+    return {i for i, c in call.items() if c and i not in read_outside}
+
+
 def _reached(roots, blocked: frozenset[int], cut_edge: tuple[int, int] | None = None) -> set:
     """Ids of the nodes reached from `roots` going to sources, without expanding the nodes in
     `blocked` (they are reached, their sources not through them) nor the edge `cut_edge`
@@ -201,8 +232,20 @@ def _subsample_stride(outputs: int, pool: int, target: int | None) -> int:
     return min(range(1, pool + 1), key=lambda n: (abs(outputs + math.ceil(pool / n) - target), n))
 
 
-def _channel(index: int, node: Node, role: str) -> Channel:
-    return Channel(index, node.id, node.op.name.lower(), node.dtype.value, role, node.loc)
+def _leaf_name(graph: Graph, node: Node) -> str:
+    if node.op is Op.AXIS:
+        return f"axis {graph.axes[node.arg]}"
+    if node.op is Op.PARAM:
+        return f"param {node.arg[0]}[{node.arg[1]}]"
+    if node.op in (Op.RANDOM, Op.INPUT):
+        return f"{node.op.name.lower()} {node.arg}"
+    return ""
+
+
+def _channel(graph: Graph, index: int, node: Node, role: str) -> Channel:
+    op = node.op.name.lower()
+    leaf = _leaf_name(graph, node)
+    return Channel(index, node.id, op, node.dtype.value, role, node.loc, leaf)
 
 
 def trace_layout(graph: Graph, options: TraceOptions | None = None) -> TraceLayout:
@@ -215,7 +258,10 @@ def trace_layout(graph: Graph, options: TraceOptions | None = None) -> TraceLayo
     stages = [("nodes (duplicates merged when traced)", len(graph.nodes))]
     nodes = [n for n in nodes if n.op is not Op.CONST]
     stages.append(("without constants", len(outputs) + len(nodes)))
-    nodes = [n for n in nodes if _affine_source(n) is None]
+    internal = builtin_internals(graph)
+    nodes = [n for n in nodes if n.id not in internal]
+    stages.append(("without built-in internals", len(outputs) + len(nodes)))
+    nodes = _without_affine(nodes, output_ids)
     stages.append(("without constant offsets and scalings", len(outputs) + len(nodes)))
     iterations = loop_iterations(graph)
     nodes = [n for n in nodes if n.id not in iterations]
@@ -231,8 +277,9 @@ def trace_layout(graph: Graph, options: TraceOptions | None = None) -> TraceLayo
     stages.append(
         (f"uniform subsample (every n-th, n = {stride}; outputs kept)", len(outputs) + len(nodes))
     )
-    channels = [_channel(i, n, "output") for i, n in enumerate(outputs)]
-    channels += [_channel(len(outputs) + i, n, "intermediate") for i, n in enumerate(nodes)]
+    channels = [_channel(graph, i, n, "output") for i, n in enumerate(outputs)]
+    k = len(outputs)
+    channels += [_channel(graph, k + i, n, "intermediate") for i, n in enumerate(nodes)]
     return TraceLayout(graph.name, options, tuple(channels), tuple(stages), stride, len(outputs))
 
 
