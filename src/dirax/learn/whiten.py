@@ -65,12 +65,13 @@ class Whitening:
         """Whitened float32 features of the same shape as `raw` (..., N), in [-2, 2]."""
         raw = np.asarray(raw, dtype=np.float32)
         self.check(fingerprint, raw.shape[-1])
-        lo, scale, bias = (a.astype(np.float32) for a in (self.lo, self.scale, self.bias))
+        scale, bias = self.scale.astype(np.float32), self.bias.astype(np.float32)
+        low = (self.lo * self.scale + self.bias).astype(np.float32)  # -1 (0 when constant)
         with np.errstate(invalid="ignore", over="ignore"):
-            filled = np.where(np.isnan(raw), lo, raw)  # NaN -> the low end of the range
-            out = np.clip(filled * scale + bias, -CLIP, CLIP)
+            out = np.clip(raw * scale + bias, -CLIP, CLIP)
         # inf * 0 (a constant channel) is NaN: such a value lies off the range on its side
-        return np.where(np.isnan(out), np.sign(filled) * CLIP, out).astype(np.float32)
+        out = np.where(np.isnan(out), np.sign(raw) * CLIP, out)
+        return np.where(np.isnan(raw), low, out).astype(np.float32)  # NaN -> the low end
 
     def save(self, path) -> None:
         """Write a small .npz (the arrays, the fingerprint, the constants used)."""
