@@ -44,7 +44,7 @@ def test_render_is_hwn_float32_and_starts_with_the_rgb(traced, raw):
 
 
 def test_row_blocks_equal_the_whole_render(traced, raw):
-    row_bytes = 16 * len(traced) * 4 * 5  # one row and its working set
+    row_bytes = traced.row_bytes(16)  # one row's working set
     blocks = list(traced.render_blocks(16, 12, whiten=False, max_bytes=3 * row_bytes))
     assert [r0 for r0, _ in blocks] == [0, 3, 6, 9]
     assert np.array_equal(np.concatenate([b for _, b in blocks]), raw)
@@ -58,7 +58,7 @@ def test_uneven_last_block_and_seeded_random_channels():
 
     tr = dx.trace(jitter)
     whole = tr.render(8, 7, whiten=False, seed=3)
-    row_bytes = 8 * len(tr) * 4 * 5
+    row_bytes = tr.row_bytes(8)
     parts = list(tr.render_blocks(8, 7, whiten=False, seed=3, max_bytes=row_bytes * 3))
     assert [r0 for r0, _ in parts] == [0, 3, 6] and parts[-1][1].shape[0] == 1
     assert np.array_equal(np.concatenate([b for _, b in parts]), whole)  # RANDOM by global index
@@ -139,3 +139,8 @@ def test_layout_fingerprint_depends_on_layout():
 def test_facade_exports_trace():
     assert dx.trace.__module__ == "dirax.learn.features"
     assert "trace" in dx.__all__ and "TracedProgram" in dx.__all__
+
+
+def test_row_working_set_counts_the_graph(traced):
+    nodes = len(traced.graph().nodes)
+    assert traced.row_bytes(10) == 10 * 4 * (nodes + len(traced)) and nodes > len(traced)

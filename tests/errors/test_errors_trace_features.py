@@ -60,10 +60,10 @@ def test_one_row_over_the_budget():
 
 def test_large_trace_is_rendered_in_blocks_under_the_budget():
     tr = dx.trace(wavy)
-    budget = 40 * len(tr) * 4 * 5 * 4  # four rows per block
+    budget = tr.row_bytes(40) * 4  # four rows per block
     whole = tr.render(40, 30, whiten=False)
     blocks = list(tr.render_blocks(40, 30, whiten=False, max_bytes=budget))
-    assert len(blocks) == 8 and all(b.nbytes * 5 <= budget for _, b in blocks)
+    assert len(blocks) == 8 and all(b.nbytes <= budget for _, b in blocks)
     assert np.array_equal(np.concatenate([b for _, b in blocks]), whole)
 
 

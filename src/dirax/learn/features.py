@@ -14,6 +14,7 @@ row blocks when the whole trace would not fit in memory, then whitens it
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator
 
 import jax.numpy as jnp
@@ -36,10 +37,14 @@ from dirax.transforms.trace import (
     trace_layout,
 )
 
-# the render budget when none is given: the whole (H, W, N) trace may take this many bytes
-DEFAULT_MAX_BYTES = 4 * 2**30
-# a block's working set: its features and about this many times as much again in flight
-BLOCK_OVERHEAD = 4
+
+def default_max_bytes() -> int:
+    """The render budget when none is given: a quarter of the machine's memory, at most 4 GiB."""
+    try:
+        memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # not a POSIX system: assume 16 GiB
+        memory = 16 * 2**30
+    return int(min(4 * 2**30, memory // 4))
 
 
 class TracedProgram:
@@ -78,8 +83,13 @@ class TracedProgram:
         """The size of the whole (H, W, N) float32 trace."""
         return int(width) * int(height) * len(self) * 4
 
+    def row_bytes(self, width: int) -> int:
+        """The working set of one image row while a block renders: at most every node of the
+        trace graph live at once per pixel, and the block's features (float32)."""
+        return int(width) * 4 * (len(self.graph().nodes) + len(self))
+
     def _block_rows(self, width: int, height: int, max_bytes: int) -> int:
-        row = width * len(self) * 4 * (1 + BLOCK_OVERHEAD)
+        row = self.row_bytes(width)
         rows = max_bytes // row
         if rows < 1:
             raise TraceFeaturesError(
@@ -112,12 +122,13 @@ class TracedProgram:
         max_bytes=None,
     ) -> Iterator[tuple[int, np.ndarray]]:
         """Yield (first row, (rows, W, N) float32 block) covering the image top to bottom,
-        each block's working set within `max_bytes` (default DEFAULT_MAX_BYTES)."""
+        each block's working set (`row_bytes` per row) within `max_bytes` (default: a quarter
+        of the memory, at most 4 GiB)."""
         dims = self.program.grid_dims(width, height, shape)
         if len(dims) != 2:
             raise TraceFeaturesError(f"{self.name}: traces render images (2 axes), got {dims}")
         w, h = dims
-        budget = DEFAULT_MAX_BYTES if max_bytes is None else int(max_bytes)
+        budget = default_max_bytes() if max_bytes is None else int(max_bytes)
         rows = self._block_rows(w, h, budget)
         whitening = self._whitener(whiten)
         graph = self.graph()
@@ -152,7 +163,7 @@ class TracedProgram:
         to reduce (a smaller size, fewer channels: `dx.trace(program, target=...)`, or
         `render_blocks`)."""
         w, h = self.program.grid_dims(width, height, shape)
-        budget = DEFAULT_MAX_BYTES if max_bytes is None else int(max_bytes)
+        budget = default_max_bytes() if max_bytes is None else int(max_bytes)
         need = self.bytes_needed(w, h)
         if need > budget:
             raise TraceFeaturesError(
@@ -163,12 +174,10 @@ class TracedProgram:
             )
         self._whitener(whiten)  # a missing whitening fails before any work
         out = np.empty((h, w, len(self)), dtype=np.float32)
+        # the blocks get what the output leaves of the budget, and one row at least
+        blocks_budget = max(budget - need, self.row_bytes(w))
         for r0, block in self.render_blocks(
-            shape=(w, h),
-            params=params,
-            seed=seed,
-            whiten=whiten,
-            max_bytes=budget - need if need < budget // 2 else budget // 2,
+            shape=(w, h), params=params, seed=seed, whiten=whiten, max_bytes=blocks_budget
         ):
             out[r0 : r0 + block.shape[0]] = block
         return out
