@@ -194,3 +194,37 @@ def test_bad_options(bad):
 
     with pytest.raises(TraceFeaturesError):
         TraceOptions(**bad)
+
+
+def python_marcher(steps: int):
+    """A ray march written as a Python loop: t_n = t_{n-1} + d (Def 16), hit dependent on it."""
+
+    @dx.program(params={"r": dx.param(3.0, lo=1, hi=6)})
+    def sphere(x, y, p):
+        ox, oy = (x - 8.0) * 0.5, (y - 8.0) * 0.5
+        t, hit = 0.0 * x, 0.0 * x
+        for _ in range(steps):
+            d = dx.sqrt(ox * ox + oy * oy + (t - 10.0) * (t - 10.0)) - p.r
+            hit = dx.select(d < 0.01, 1.0, hit)
+            t = t + d
+        return dx.vec3(hit, t * 0.05, hit * t)
+
+    return sphere
+
+
+def test_python_ray_march_loop_logs_its_last_iteration_only():
+    short, long = layout(python_marcher(6), target=None), layout(python_marcher(12), target=None)
+    assert len(short) == len(long)
+    stages = dict(long.stages)
+    assert stages["without constant offsets and scalings"] - len(long) > 6 * 4
+    assert any("d = dx.sqrt" in c.where for c in long.channels)  # the last iteration's distance
+
+
+def test_one_line_sums_are_not_loops():
+    @dx.program()
+    def sums(x, y, p):
+        a = dx.sin(x) + dx.cos(y) + dx.sin(x * y) + dx.cos(x * y)
+        return a * a
+
+    ops = [c.op for c in layout(sums).channels]
+    assert ops.count("sin") == 2 and ops.count("cos") == 2 and ops.count("add") == 3

@@ -17,8 +17,11 @@ post-order depth-first order of `Graph.nodes` (sources before users, determinist
                     + sdf(...), Def 16; the hit, normal and label are functions of the final
                     t, Def 17): every node only read through the loop's t / hit / invalid
                     (its unrolled iterations) is dropped; t, hit and the SDF re-traced at
-                    the final position stay. A Python loop (unrolled when traced, e.g. the
-                    Mandelbrot escape loop) is not such a loop: all iterations are kept
+                    the final position stay. A Python loop, unrolled when traced, is found
+                    by its carried variables (`python_loop_iterations`: runs of updates made
+                    on one source line, each reading the one before, feeding back) and
+                    classified by Defs 16-19; the Mandelbrot escape loop is not one (its z
+                    update reads z itself), so all its iterations are kept
     subsample       every n-th remaining intermediate, n = argmin |outputs + ceil(M / n) -
                     target| (ties: the smaller n; target 200), order preserved
 
@@ -47,7 +50,7 @@ import os
 from dataclasses import dataclass
 
 from dirax.errors import DiraxError
-from dirax.ir.graph import Graph, GraphRecord, copy_into
+from dirax.ir.graph import Graph, GraphRecord, copy_into, topo_order
 from dirax.ir.node import GraphBuilder, Node, SourceLoc
 from dirax.ir.ops import DType, Op
 from dirax.ir.verify import verify
@@ -225,6 +228,143 @@ def loop_iterations(graph: Graph) -> set[int]:
     return below - outside
 
 
+def _same_line(a: Node, b: Node) -> bool:
+    return (
+        a.loc is not None
+        and b.loc is not None
+        and (a.loc.file, a.loc.line)
+        == (
+            b.loc.file,
+            b.loc.line,
+        )
+    )
+
+
+def _carried(node: Node) -> tuple[Node, tuple[Node, ...], bool] | None:
+    """(previous value, the other operands, additive?) when `node` updates a loop variable
+    made on the same source line in the previous iteration: X_n = X_{n-1} ± Z (Def 16's form,
+    additive) or Y_n = select(c, Y_{n-1}, f) / select(c, f, Y_{n-1}) (Def 17's form)."""
+    if node.op in (Op.ADD, Op.SUB):
+        a, b = node.src
+        if a.op is node.op and _same_line(a, node):
+            return a, (b,), True
+        if node.op is Op.ADD and b.op is Op.ADD and _same_line(b, node):
+            return b, (a,), True
+    if node.op is Op.SELECT:
+        c, a, b = node.src
+        if a.op is Op.SELECT and _same_line(a, node):
+            return a, (c, b), False
+        if b.op is Op.SELECT and _same_line(b, node):
+            return b, (c, a), False
+    return None
+
+
+@dataclass
+class _Chain:
+    """One loop variable of a Python loop unrolled when traced: its value per iteration."""
+
+    elements: list[Node]
+    additive: bool
+    others: list[tuple[Node, ...]]  # per element after the first: its non-carried operands
+
+
+def _chains(graph: Graph) -> list[_Chain]:
+    """The loop variables: runs X_1, X_2, ... of nodes on one source line, each updating the
+    one before (`_carried`), at least two long."""
+    link: dict[int, tuple[Node, tuple[Node, ...], bool]] = {}
+    for node in graph.nodes:
+        carried = _carried(node)
+        if carried is not None and carried[0].id not in link:
+            link[carried[0].id] = (node, carried[1], carried[2])
+    targets = {nxt.id for nxt, _, _ in link.values()}
+    by_id = {n.id: n for n in graph.nodes}
+    chains = []
+    for start in link:
+        if start in targets:
+            continue
+        elements, others, additive = [by_id[start]], [], True
+        while elements[-1].id in link:
+            nxt, other, is_additive = link[elements[-1].id]
+            elements.append(nxt)
+            others.append(other)
+            additive = additive and is_additive
+        chains.append(_Chain(elements, additive, others))
+    return chains
+
+
+def _reaches_any(roots, targets: set[int], stop: set[int]) -> bool:
+    """Whether some node of `targets` lies below `roots`, not looking below `stop`."""
+    seen: set[int] = set()
+    stack = list(roots)
+    while stack:
+        node = stack.pop()
+        if node.id in seen:
+            continue
+        seen.add(node.id)
+        if node.id in targets:
+            return True
+        if node.id not in stop:
+            stack.extend(node.src)
+    return False
+
+
+def python_loop_iterations(graph: Graph) -> set[int]:
+    """Ids of the earlier iterations of the Python loops (unrolled when traced) that are
+    iterative-improvement loops (Defs 16-19): loops whose every loop-carried variable is
+    iterative additive (X_n = X_{n-1} + Z) or dependent on one (Y_n = select(c, Y_{n-1},
+    f(X, C)), f reading no other carried variable). The loop's variables are the chains of
+    `_chains` whose updates read each other (one loop); its earlier iterations are the nodes
+    read only through the values entering the last iteration."""
+    chains = _chains(graph)
+    if not chains:
+        return set()
+    owner = {e.id: i for i, chain in enumerate(chains) for e in chain.elements}
+    group = list(range(len(chains)))  # union-find: chains whose updates read each other
+
+    def find(i: int) -> int:
+        while group[i] != i:
+            group[i] = group[group[i]]
+            i = group[i]
+        return i
+
+    for i, chain in enumerate(chains):
+        for operands in chain.others:
+            for j in {owner[n.id] for n in topo_order(operands) if n.id in owner}:
+                group[find(i)] = find(j)
+    loops: dict[int, list[_Chain]] = {}
+    for i, chain in enumerate(chains):
+        loops.setdefault(find(i), []).append(chain)
+    dropped: set[int] = set()
+    for members in loops.values():
+        if _is_iterative_improvement(members):
+            cuts = [chain.elements[-2] for chain in members]
+            outside = _reached(graph.outputs, frozenset(n.id for n in cuts))
+            below = _reached(cuts, frozenset())
+            dropped |= (below - outside) | ({n.id for n in cuts} - outside)
+    return dropped
+
+
+def _is_iterative_improvement(members: list[_Chain]) -> bool:
+    """Def 19 on one loop: every carried variable additive, or a select whose new value f
+    reads the loop's state only through its additive variables (Def 17)."""
+    additive = {e.id for chain in members if chain.additive for e in chain.elements}
+    carried = {e.id for chain in members if not chain.additive for e in chain.elements}
+    if not additive:
+        return False
+    # a loop feeds its state back (t_n reads sdf(o + t_{n-1} d)); a run of one op on one line
+    # with no feedback, such as a + b + c, is an expression, not a loop
+    state = additive | carried
+    if not any(_reaches_any(ops, state, set()) for c in members for ops in c.others):
+        return False
+    for chain in members:
+        if chain.additive:
+            continue
+        for operands in chain.others:
+            if _reaches_any(operands[1:], carried, additive):
+                return False
+    return True
+
+
 def _subsample_stride(outputs: int, pool: int, target: int | None) -> int:
     """n = argmin_n |outputs + ceil(pool / n) - target| (the smaller n on ties)."""
     if target is None or pool == 0:
@@ -263,7 +403,7 @@ def trace_layout(graph: Graph, options: TraceOptions | None = None) -> TraceLayo
     stages.append(("without built-in internals", len(outputs) + len(nodes)))
     nodes = _without_affine(nodes, output_ids)
     stages.append(("without constant offsets and scalings", len(outputs) + len(nodes)))
-    iterations = loop_iterations(graph)
+    iterations = loop_iterations(graph) | python_loop_iterations(graph)
     nodes = [n for n in nodes if n.id not in iterations]
     stages.append(("last iteration of iterative-improvement loops", len(outputs) + len(nodes)))
     if not nodes:
