@@ -228,3 +228,16 @@ def test_one_line_sums_are_not_loops():
 
     ops = [c.op for c in layout(sums).channels]
     assert ops.count("sin") == 2 and ops.count("cos") == 2 and ops.count("add") == 3
+
+
+@pytest.mark.parametrize("name", ["tf_raycast", "bricks", "rope", "fire"])
+def test_loops_that_are_not_iterative_improvement_keep_every_iteration(name):
+    """Nearest hit over boxes, sums of texture octaves, palette lookups: loop-carried, but
+    no iterative additive variable feeding back (Def 19 fails), so nothing is dropped."""
+    from dirax.loader import load_program
+
+    stages = dict(layout(load_program(name), target=None).stages)
+    assert (
+        stages["last iteration of iterative-improvement loops"]
+        == stages["without constant offsets and scalings"]
+    )

@@ -270,7 +270,7 @@ class _Chain:
 
 def _chains(graph: Graph) -> list[_Chain]:
     """The loop variables: runs X_1, X_2, ... of nodes on one source line, each updating the
-    one before (`_carried`), at least two long."""
+    one before (`_carried`), that `_is_loop_variable` accepts."""
     link: dict[int, tuple[Node, tuple[Node, ...], bool]] = {}
     for node in graph.nodes:
         carried = _carried(node)
@@ -288,8 +288,27 @@ def _chains(graph: Graph) -> list[_Chain]:
             elements.append(nxt)
             others.append(other)
             additive = additive and is_additive
-        chains.append(_Chain(elements, additive, others))
+        chain = _Chain(elements, additive, others)
+        if _is_loop_variable(chain):
+            chains.append(chain)
     return chains
+
+
+MIN_ITERATIONS = 3  # a run of two updates on one line is too easily an expression
+
+
+def _is_loop_variable(chain: _Chain) -> bool:
+    """A run long enough to be a loop's; an additive one must feed back: each increment Z_n
+    reads X_{n-1} (t_n = t_{n-1} + sdf(o + t_{n-1} d)). That leaves out one-line sums such as
+    a - b - c, and sums of independent terms (octaves of a texture), which log every term."""
+    if len(chain.elements) < MIN_ITERATIONS:
+        return False
+    if not chain.additive:
+        return True
+    return all(
+        _reaches_any(others, {previous.id}, set())
+        for previous, others in zip(chain.elements, chain.others, strict=False)
+    )
 
 
 def _reaches_any(roots, targets: set[int], stop: set[int]) -> bool:
