@@ -47,8 +47,9 @@ from dirax.transforms.offset import with_axis_offsets
 from dirax.transforms.reverse import field_outputs
 from dirax.transforms.smooth import SmoothOptions, smooth_transform
 
-# transform name -> IR -> IR function; later transforms (trace) add entries
-TRANSFORMS = {"ad": ad_transform, "adelta": adelta_transform, "smooth": smooth_transform}
+# transform name -> IR -> IR function (with its options as second argument, for those named in
+# TRANSFORM_OPTIONS); later transforms (trace) add entries
+TRANSFORMS: dict[str, Callable[..., Graph]] = {"ad": ad_transform, "adelta": adelta_transform, "smooth": smooth_transform}
 # transform name -> the CompileOptions field holding its options (passed as second argument)
 TRANSFORM_OPTIONS = {"adelta": "adelta", "smooth": "smoothing"}
 ALL_FIELDS = "all"  # options.fields: every output of the graph, per sample
@@ -96,6 +97,7 @@ class Pass:
 
 def _transform(graph: Graph, options: CompileOptions) -> Graph:
     name = options.transform
+    assert name is not None, "the transform pass runs only when a transform is named"
     if name in TRANSFORM_OPTIONS:
         return TRANSFORMS[name](graph, getattr(options, TRANSFORM_OPTIONS[name]))
     return TRANSFORMS[name](graph)
@@ -109,6 +111,7 @@ def _transform_settings(options: CompileOptions) -> object:
 def _fields(graph: Graph, options: CompileOptions) -> Graph:
     if options.fields == ALL_FIELDS:
         return field_outputs(graph)
+    assert isinstance(options.fields, tuple), "the fields pass runs only when fields are chosen"
     return field_outputs(graph, [i % len(graph.outputs) for i in options.fields])
 
 
@@ -244,7 +247,9 @@ def _run_pipeline(graph: Graph, options: CompileOptions, dump, fetch) -> tuple[t
     for step in PIPELINE:
         if not step.applies(options):
             continue
-        name = options.transform if step.name == "transform" else step.name
+        name = step.name
+        if step.name == "transform" and options.transform is not None:
+            name = options.transform  # the transform pass runs under its own name
         key = (*key, (name, step.settings(options)))
 
         def build(step=step, source=graph):

@@ -28,7 +28,8 @@ from dirax.transforms.resample import Resample
 class Step(Protocol):
     """A pass a derived program applies to its trace, and the parameters it adds."""
 
-    params: tuple[ParamSpec, ...]
+    @property
+    def params(self) -> tuple[ParamSpec, ...]: ...  # read-only: a frozen dataclass field will do
 
     def apply(self, graph: Graph) -> Graph: ...
 

@@ -35,7 +35,7 @@ def checked_size(size, program: str) -> tuple[int, int]:
     """A declared layout size: (width, height) in positive integers."""
     ok = isinstance(size, tuple | list) and len(size) == 2
     if not ok or not all(
-        isinstance(v, Integral) and not isinstance(v, bool) and v > 0 for v in size
+        isinstance(v, Integral) and not isinstance(v, bool) and int(v) > 0 for v in size
     ):
         raise ParamError(f"program {program!r}: size is (width, height) in pixels, got {size!r}")
     return (int(size[0]), int(size[1]))
@@ -135,12 +135,17 @@ class ProgramDef:
 
         Removed components are listed too: their names are recorded even though their nodes
         are not in the graph."""
-        return self.graph.record.traced.components
+        return self._traced_record().components
 
     @cached_property
     def output_size(self) -> int:
         """0 for a scalar program, else the number of channels of its vector output."""
-        return self.graph.record.traced.channels
+        return self._traced_record().channels
+
+    def _traced_record(self) -> Traced:
+        traced = self.graph.record.traced
+        assert traced is not None, "tracing records Traced and every pass on a program keeps it"
+        return traced
 
     @property
     def graph(self) -> Graph:
@@ -153,7 +158,7 @@ class ProgramDef:
         builder = GraphBuilder()
         trace = Trace(builder, self.axes, {p.name: p for p in self.params}, removed=self.removed)
         axis_values = [Expr(builder.leaf(Op.AXIS, i), trace) for i in range(len(self.axes))]
-        values = {}
+        values: dict[str, Expr | Vec | tuple[Expr, ...]] = {}
         for spec in self.params:
             comps = [Expr(builder.leaf(Op.PARAM, (spec.name, i)), trace) for i in range(spec.size)]
             if not spec.is_vector:

@@ -223,7 +223,9 @@ def _march(trace, body: _Body, o: Vec, d: Vec, opts: MarchOptions) -> _Approach:
         nodes = [as_node(c, trace) for c in p]
         return Expr(body.at([body.dist], nodes, body.dist_order)[0], trace)
 
-    t, t_best, closest = opts.t_min, opts.t_min, FAR
+    t: Expr | float = opts.t_min
+    t_best: Expr | float = opts.t_min
+    closest: Expr | float = FAR
     for _ in range(opts.steps):
         dist = dist_at(o + d * t)
         gap = fn.abs(dist)
@@ -231,6 +233,8 @@ def _march(trace, body: _Body, o: Vec, d: Vec, opts: MarchOptions) -> _Approach:
         t_best = fn.select(better, t, t_best)
         closest = fn.select(better, gap, closest)
         t = fn.min(t + dist, fn.max(opts.t_max, t_best))
+    # every step reads the traced distance, so after one (steps >= 1) all three are traced
+    assert isinstance(t, Expr) and isinstance(t_best, Expr) and isinstance(closest, Expr)
     return _Approach(t, t_best, closest)
 
 
@@ -256,8 +260,8 @@ def _surface(trace, body: _Body, o: Vec, d: Vec, march: _Approach, t_max: float)
     hit_f = fn.select(converged, 1.0, 0.0)
     t_node, hit_node = as_node(t_hat, trace), as_node(hit_f, trace)
     p_hat = [as_node(c, trace) for c in (o + d * Expr(t_node, trace))]
-    grad = [Expr(g, trace) for g in body.at(body.grad, p_hat)]
-    grad = Vec(*[fn.select(bad, 0.0, g) for g in grad])
+    raw_grad = [Expr(g, trace) for g in body.at(body.grad, p_hat)]
+    grad = Vec(*[fn.select(bad, 0.0, g) for g in raw_grad])
     label = None
     if body.label is not None:
         label = fn.select(bad, 0.0, Expr(body.at([body.label], p_hat)[0], trace))

@@ -12,6 +12,7 @@ import linecache
 import os
 import sys
 from dataclasses import dataclass, field
+from types import FrameType
 
 from dirax.errors import TraceError
 from dirax.ir.graph import ParamSpec
@@ -53,7 +54,7 @@ def active_trace(what: str) -> Trace:
 
 def user_location() -> SourceLoc | None:
     """The innermost stack frame outside dirax's DSL package: the user's (or a shader's) line."""
-    frame = sys._getframe(1)
+    frame: FrameType | None = sys._getframe(1)
     while (
         frame is not None and os.path.dirname(os.path.abspath(frame.f_code.co_filename)) == _DSL_DIR
     ):

@@ -280,32 +280,47 @@ class Vec:
                 return values[0] if len(values) == 1 else Vec(*values)
         raise AttributeError(f"vec{len(self.items)} has no component or swizzle {name!r}")
 
+    # componentwise arithmetic; `binary` broadcasts a scalar operand over the components
+    def __add__(self, o):
+        return binary(Op.ADD, self, o)
+
+    def __radd__(self, o):
+        return binary(Op.ADD, o, self)
+
+    def __sub__(self, o):
+        return binary(Op.SUB, self, o)
+
+    def __rsub__(self, o):
+        return binary(Op.SUB, o, self)
+
+    def __mul__(self, o):
+        return binary(Op.MUL, self, o)
+
+    def __rmul__(self, o):
+        return binary(Op.MUL, o, self)
+
+    def __truediv__(self, o):
+        return binary(Op.DIV, self, o)
+
+    def __rtruediv__(self, o):
+        return binary(Op.DIV, o, self)
+
+    def __mod__(self, o):
+        return binary(Op.MOD, self, o)
+
+    def __rmod__(self, o):
+        return binary(Op.MOD, o, self)
+
+    def __neg__(self):
+        return unary(Op.NEG, self)
+
+    def __abs__(self):
+        return unary(Op.ABS, self)
+
+    def __pow__(self, exponent):
+        return power(self, exponent)
+
     __hash__ = object.__hash__
-
-
-def _vec_binop(op):
-    def forward(self, other):
-        return binary(op, self, other)
-
-    def reflected(self, other):
-        return binary(op, other, self)
-
-    return forward, reflected
-
-
-for _name, _op in [
-    ("add", Op.ADD),
-    ("sub", Op.SUB),
-    ("mul", Op.MUL),
-    ("truediv", Op.DIV),
-    ("mod", Op.MOD),
-]:
-    _f, _r = _vec_binop(_op)
-    setattr(Vec, f"__{_name}__", _f)
-    setattr(Vec, f"__r{_name}__", _r)
-Vec.__neg__ = lambda self: unary(Op.NEG, self)
-Vec.__abs__ = lambda self: unary(Op.ABS, self)
-Vec.__pow__ = lambda self, e: power(self, e)
 
 
 def zip_vec(fn, *args) -> Vec:

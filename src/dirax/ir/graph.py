@@ -44,7 +44,9 @@ class ParamComponent(NamedTuple):
     (param, index) the gradient sweeps key their adjoints by)."""
 
     param: str
-    index: int
+    # shadows tuple.index on purpose: the field reads as what it is, the component's index, and
+    # nothing searches a two-element ParamComponent with tuple.index
+    index: int  # type: ignore[assignment]
 
 
 @dataclass(frozen=True)

@@ -34,6 +34,7 @@ the final position p = o + t d with t held fixed, i.e. with `t` as a constant):
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
+from typing import Any
 
 from dirax.ir.graph import Graph, GraphRecord, copy_node, topo_order
 from dirax.ir.node import GraphBuilder, Node
@@ -67,7 +68,7 @@ class MarchLoop:
 
     def mapped(self, node_map) -> MarchLoop:
         """The same record with every node replaced by `node_map(node)`."""
-        changes = {}
+        changes: dict[str, Any] = {}  # field name -> a Node or a tuple of Nodes, as declared
         for f in fields(self)[1:]:
             value = getattr(self, f.name)
             changes[f.name] = (

@@ -10,7 +10,7 @@ checks it.
 
 from __future__ import annotations
 
-from dirax.analysis import analyze, stencil_radius
+from dirax.analysis import Dependence, analyze, stencil_radius
 from dirax.ir.graph import Graph, copy_into, topo_order
 from dirax.ir.node import GraphBuilder, Node
 from dirax.ir.ops import COMPARISON, LEAF, LOGIC, Op
@@ -85,7 +85,9 @@ def node_vjp(b: GraphBuilder, output: Node, wrt: list[Node] | tuple[Node, ...]) 
     for node in order:
         if node.id in targets or any(s.id in depends for s in node.src):
             depends.add(node.id)
-    ctx = _SameNodes(b, None, {}, None)
+    # the expression as a graph of its own, and no analysis: the plain-AD rules read neither
+    expression = Graph(f"node_vjp:{output.id}", (output,), (), ())
+    ctx = _SameNodes(b, expression, {}, Dependence({}, {}, {}))
     adjoint: dict[int, Node] = {output.id: b.const(1.0)}
     for node in reversed(order):
         adj = adjoint.get(node.id)

@@ -142,10 +142,10 @@ def mask_invalid(
     neighbour: 0; the Aδ loop rule reads INVALID_RADIUS along each axis)."""
     if not loops:
         return grads
-    bad = None
-    for loop in loops:
-        here = new[loop.invalid.id]
-        bad = here if bad is None else b.node(Op.OR, bad, here)
+    invalid = (new[loop.invalid.id] for loop in loops)
+    bad = next(invalid)  # loops is not empty
+    for here in invalid:
+        bad = b.node(Op.OR, bad, here)
     near = bad
     for axis in range(n_axes):
         for offset in range(1, radius + 1):

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from typing import TypeVar
 
 from dirax.analysis import Dependence, analyze, stencil_radius
 from dirax.ir.flip_free import FlipFree
@@ -69,12 +70,14 @@ class SweepContext:
         return self.b.node(Op.SELECT, cond, x, y)
 
 
-# A rule gets (context, forward node, its adjoint) and returns one adjoint (or None) per source.
-Rule = Callable[[SweepContext, Node, Node], tuple[Node | None, ...]]
+# A rule gets (context, forward node, its adjoint) and returns one adjoint (or None) per source;
+# a table of rules is typed by the context its sweep passes them (Aδ's rules read AdeltaContext).
+ContextT = TypeVar("ContextT", bound=SweepContext)
+Rule = Callable[[ContextT, Node, Node], tuple[Node | None, ...]]
 
 
 def sweep(
-    ctx: SweepContext, rules: dict[Op, Rule], seeds: dict[int, Node]
+    ctx: ContextT, rules: dict[Op, Rule[ContextT]], seeds: dict[int, Node]
 ) -> dict[tuple[str, int], Node]:
     """Adjoint of every PARAM leaf reached from `seeds` (forward node id -> seed adjoint)."""
     graph, dep = ctx.graph, ctx.dep
@@ -128,7 +131,7 @@ def summed_graph(
     grads: dict[tuple[str, int], Node],
     inputs,
     pad,
-    dirac: tuple[ParamComponent, ...] = (),
+    dirac: tuple[tuple[str, int], ...] = (),  # (param, index) pairs, as ParamComponent
     flip_free: FlipFree | None = None,
 ) -> Graph:
     """A graph whose outputs, one per parameter component ("grad:<name>:<i>"), are adjoint

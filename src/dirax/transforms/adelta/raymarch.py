@@ -104,10 +104,10 @@ def _near_crease(ctx: AdeltaContext, loop: MarchLoop, read) -> Node:
     """Whether the site `read` lies within about a pixel of a crease with f1: a ray that is not
     tangent, a solvable 2x2 system, and |f1| at most twice f1's change per pixel."""
     b = ctx.b
-    per_pixel = None
-    for fx in loop.fx1:
-        term = b.node(Op.ABS, read(fx))
-        per_pixel = term if per_pixel is None else ctx.add(per_pixel, term)
+    terms = (b.node(Op.ABS, read(fx)) for fx in loop.fx1)
+    per_pixel = next(terms)  # one per sampling axis: never empty
+    for term in terms:
+        per_pixel = ctx.add(per_pixel, term)
     close = b.node(Op.LE, b.node(Op.ABS, read(loop.f1)), ctx.mul(ctx.const(2.0), per_pixel))
     det = _crease_det(ctx, loop, read, ctx.axis)
     solvable = b.node(Op.GT, b.node(Op.ABS, det), ctx.const(TINY))
@@ -156,13 +156,14 @@ def loop_dependence(graph, loops: tuple[MarchLoop, ...]) -> dict[int, frozenset[
 def select_gates(ctx: AdeltaContext, deps, gates: dict[int, Node]) -> dict[int, Node]:
     """Condition id -> gate, for every select condition that depends on a loop: where the gate
     holds, the select's jump is the geometry's and is counted by the loop rule instead."""
-    out = {}
+    out: dict[int, Node] = {}
     for node in ctx.graph.nodes:
         if node.op is Op.SELECT and deps[node.src[0].id]:
             cond = node.src[0]
-            gate = None
-            for index in sorted(deps[cond.id]):
-                gate = gates[index] if gate is None else ctx.b.node(Op.OR, gate, gates[index])
+            indices = iter(sorted(deps[cond.id]))  # not empty: the condition depends on a loop
+            gate = gates[next(indices)]
+            for index in indices:
+                gate = ctx.b.node(Op.OR, gate, gates[index])
             out[cond.id] = gate
     return out
 

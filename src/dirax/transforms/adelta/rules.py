@@ -116,14 +116,15 @@ class AdeltaContext(SweepContext):
         return count, smallest
 
 
-def comparison_g(ctx: AdeltaContext, cmp: Node) -> tuple[Node, Node] | None:
-    """(g, a sign) such that the comparison holds iff g >= 0 (or > 0); None for == and !=."""
+def comparison_g(ctx: AdeltaContext, cmp: Node) -> tuple[Node, Node]:
+    """(a, b) such that the ordering comparison holds iff a - b >= 0 (or > 0). Only <, <=, >,
+    >= have such a g (`nnf_clauses` yields no other): == and != have no side to move to."""
     a, b = cmp.src
     if cmp.op in (Op.GE, Op.GT):
         return a, b
     if cmp.op in (Op.LE, Op.LT):
         return b, a
-    return None
+    raise ValueError(f"{cmp.op.name} is not an ordering comparison")
 
 
 def nnf_clauses(cond: Node) -> list[tuple[Node, float]]:
@@ -301,7 +302,7 @@ AS_IN_AD: dict[Op, str] = {
     Op.NEIGHBOR: "a read of another sample: its adjoint shifts back, as in AD",
 }
 
-ADELTA_RULES: dict[Op, Rule] = {
+ADELTA_RULES: dict[Op, Rule[AdeltaContext]] = {
     **{op: VJP_RULES[op] for op in AS_IN_AD},
     # products: the averaged co-factor (Table 2.2)
     Op.MUL: _mul,

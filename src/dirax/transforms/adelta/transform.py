@@ -127,6 +127,7 @@ def adelta_transform(graph: Graph, options: AdeltaOptions = AdeltaOptions()) -> 
     out = summed_graph(graph, name, b, grads, names, pad, tuple(dirac), flip_free)
     if options.emit_axis_choice:  # a field output, not summed, and no parameter's adjoint
         gradient = out.record.gradient
+        assert gradient is not None, "summed_graph records its gradient outputs"
         out = Graph(
             out.name,
             (*out.outputs, chosen),
