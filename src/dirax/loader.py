@@ -20,6 +20,7 @@ import os
 import sys
 import traceback
 from pathlib import Path
+from types import ModuleType
 
 from dirax.errors import DiraxError, ParamError, ProgramLoadError
 from dirax.program import Program
@@ -93,11 +94,12 @@ def _syntax_message(path: Path, error: SyntaxError) -> str:
     )
 
 
-def _run(path: Path, code) -> object:
+def _run(path: Path, code) -> ModuleType:
     """Execute compiled code as a fresh module (its folder importable while it runs)."""
     digest = hashlib.sha1(str(path.resolve()).encode()).hexdigest()[:10]
     module_name = f"dirax_user_{path.stem if path.stem.isidentifier() else 'file'}_{digest}"
     spec = importlib.util.spec_from_loader(module_name, loader=None, origin=str(path))
+    assert spec is not None, "without a loader to ask, spec_from_loader always builds a spec"
     module = importlib.util.module_from_spec(spec)
     module.__file__ = str(path)
     folder = str(path.resolve().parent)
@@ -213,6 +215,7 @@ def _fit_program(folder: Path, spec: str | None) -> Program:
 def load_source(source: str, program_spec: str | None = None, params_file: str | None = None):
     """(program, params dict, where the params came from or None) for an export SOURCE."""
     folder = Path(source)
+    origin: str | None  # where the params came from
     if folder.is_dir():
         params_path = folder / "params.json"
         if not params_path.is_file():

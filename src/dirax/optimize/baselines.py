@@ -24,6 +24,7 @@ from __future__ import annotations
 import importlib
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -264,7 +265,7 @@ class BaselineOptions:
     max_evals: int = 100_000
     popsize: int | None = None
     threshold: float | None = None
-    log: object = None
+    log: Callable[[str], object] | None = None  # called with a line after each restart
 
 
 def run_baseline(

@@ -40,10 +40,10 @@ import numpy as np
 
 from dirax.errors import DiraxError, FitError
 from dirax.optimize import report
-from dirax.optimize.baselines import BASELINES, Variant, run_baseline, variants
+from dirax.optimize.baselines import BASELINES, BaselineResult, Variant, run_baseline, variants
 from dirax.optimize.baselines import write_outputs as write_baseline_outputs
 from dirax.optimize.fit import FitConfig, Objective, fit_model, initial_state, psnr_of_mse, run_loop
-from dirax.optimize.session import FitInterrupted, fit, target_array
+from dirax.optimize.session import FitInterrupted, FitResult, fit, target_array
 from dirax.optimize.space import ParamSpace
 
 LABELS = {
@@ -67,7 +67,7 @@ class MethodRun:
 
     name: str
     variant: str
-    result: object  # FitResult or BaselineResult
+    result: FitResult | BaselineResult
     times: np.ndarray
     errors: np.ndarray
     total: np.ndarray  # seconds each restart ran
@@ -204,7 +204,8 @@ def compare(
     size = (target.shape[1], target.shape[0])
     half_rv, half_plain = (_half_parameters(program, size, rv) for rv in (True, False))
     plan = [v for name in names for v in variants(name, quick, half_rv, half_plain)]
-    settings = {"restarts": restarts, "iters": iters, "seed": seed, "quick": quick}
+    settings: dict[str, object] = {"restarts": restarts, "iters": iters, "seed": seed}
+    settings["quick"] = quick
     settings |= {"budget_factor": float(budget_factor), "methods": list(names)}
     settings["variants"] = {n: sum(v.method == n for v in plan) for n in names}
     runner = _Runner(program, target, size, restarts, iters, seed, budget_factor, progress)
@@ -227,6 +228,7 @@ def compare(
             write_outputs(out, result)
         where = f"; the methods finished so far are in {out}" if result and out else ""
         raise CompareInterrupted(f"compare interrupted{where}") from None
+    assert result is not None, "ours always runs, so the plan is never empty"
     if out is not None:
         result.files = write_outputs(out, result)
     return result

@@ -96,7 +96,7 @@ def resize(image: np.ndarray, size: tuple[int, int], name: str = "target") -> np
     channels = [
         np.asarray(
             Image.fromarray(image[..., c].astype(np.float32), mode="F").resize(
-                (width, height), Image.LANCZOS
+                (width, height), Image.Resampling.LANCZOS
             )
         )
         for c in range(image.shape[-1])

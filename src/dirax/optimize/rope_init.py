@@ -170,6 +170,7 @@ def centre_line(mask: np.ndarray, n_segments: int, fill_half_width: float):
 
     if (border(b), xs[b]) < (border(a), xs[a]):  # start at the end nearer a border
         a, b = b, a
+    sources: np.ndarray | list[int]  # the nodes dijkstra measures from
     if border(a) <= 2:  # entering from off-frame: measure from the whole border crossing
         sources = np.flatnonzero(
             (_border_of(xs, ys, w, h) <= 1) & (np.hypot(xs - xs[a], ys - ys[a]) < h / 4)

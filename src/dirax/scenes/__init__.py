@@ -15,6 +15,7 @@ sphere and hyperboloid its geometric features are linearised and its hit mask is
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from functools import cached_property
 
 import dirax as dx
@@ -66,8 +67,10 @@ class SceneProgram(Program):
         self.marks = marks
         self.shader, self.geometry, self.parallax = shader, geometry, parallax
 
+    # computed on first read (it traces the program); a cached_property stays assignable like
+    # ProgramDef's plain attribute (it lives in the instance dict), which mypy does not model
     @cached_property
-    def smooth_rules(self) -> dict[int, str]:
+    def smooth_rules(self) -> Mapping[int, str]:  # type: ignore[override]
         """Node id -> "linear" (a geometric feature) or "exact" (the hit mask)."""
         present = {n.id for n in self.graph.nodes}  # traces the program, filling the marks
         return {i: rule for i, rule in self.marks.rules.items() if i in present}

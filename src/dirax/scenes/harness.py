@@ -64,8 +64,8 @@ class Features:
     bitangent: dx.Vec  # unit, along v (normal x tangent)
     light_dir: dx.Vec  # unit, towards the light
     viewer_dir: dx.Vec  # unit, towards the eye
-    time: object  # the `time` parameter, t in [0, 1]
-    occlusion: object = 1.0  # ambient occlusion of a parallax height field (1: none)
+    time: dx.Expr | float  # the `time` parameter, t in [0, 1]
+    occlusion: dx.Expr | float = 1.0  # ambient occlusion of a parallax height field (1: none)
 
     def with_surface(self, tex_coords: dx.Vec, normal: dx.Vec, occlusion=1.0) -> Features:
         """The same pixel with displaced texture coordinates, a perturbed normal and the

@@ -69,7 +69,10 @@ def init_ranges(size=SIZE) -> dict:
     radius in [60, 150], tilt in [-1, 1], stroke in [3.5, 5.5] (w from 12 to 30 px) and edge in
     [1.4, 2.5] (e from 2 to 6 px). name -> (lo, hi), per-component tuples for vectors."""
     w, h = size
-    ranges = {"stroke": (3.5, 5.5), "edge": (1.4, 2.5)}
+    ranges: dict[str, tuple[float, float] | tuple[tuple[float, ...], tuple[float, ...]]] = {
+        "stroke": (3.5, 5.5),
+        "edge": (1.4, 2.5),
+    }
     for i in range(N_RINGS):
         ranges[f"ring{i}_center"] = ((0.2 * w, 0.2 * h), (0.8 * w, 0.8 * h))
         ranges[f"ring{i}_radius"] = (60.0, 150.0)

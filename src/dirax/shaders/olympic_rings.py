@@ -62,7 +62,7 @@ def init_ranges(n_rings: int, size=SIZE) -> dict:
     image, outer radius in [60, 160] (the logo's rings have radius 100 at 960x640), ratio in
     [0.4, 0.9], tilt in [-1, 1], colour in [0, 1]^3. name -> (lo, hi), tuples for vectors."""
     w, h = size
-    ranges = {}
+    ranges: dict[str, tuple[float, float] | tuple[tuple[float, ...], tuple[float, ...]]] = {}
     for i in range(n_rings):
         ranges[f"ring{i}_center"] = ((0.2 * w, 0.2 * h), (0.8 * w, 0.8 * h))
         ranges[f"ring{i}_radius"] = (60.0, 160.0)

@@ -89,7 +89,7 @@ def default_rope(n_segments: int, rope: int = 0) -> dict:
         controls = [(xs[2 * k + 1], y) for k in range(n_segments)]
         depths, control_depths = [0.0] * (n_segments + 1), [0.0] * n_segments
     colors = [(0.86, 0.55, 0.22), (0.25, 0.45, 0.8), (0.35, 0.65, 0.3), (0.75, 0.3, 0.45)]
-    out = dict(zip(kinds["points"], points, strict=True))
+    out: dict[str, float | tuple[float, ...]] = dict(zip(kinds["points"], points, strict=True))
     out.update(zip(kinds["controls"], controls, strict=True))
     out.update(zip(kinds["depths"], depths, strict=True))
     out.update(zip(kinds["control_depths"], control_depths, strict=True))

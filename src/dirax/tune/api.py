@@ -57,17 +57,17 @@ def resolve_program(program, geometry: str = "plane", parallax: str = "none", si
     with `geometry`, `parallax` and `size`, its picture laid out over that many pixels) or,
     failing that, a program the CLI loader finds."""
     if isinstance(program, Program):
-        if all(hasattr(program, a) for a in ("shader", "geometry", "parallax")):  # a scene
+        from dirax.scenes import SceneProgram  # loads the scenes only when a program is given
+
+        if isinstance(program, SceneProgram):
             scene = {"name": program.shader, "geometry": program.geometry}
             return program, scene | {"parallax": program.parallax}
         return program, None
     if not isinstance(program, str):
         raise TuneError(f"tune_smoothing takes a dirax program or a name, got {program!r}")
-    try:
-        from dirax import scenes
-    except ImportError:
-        scenes = None
-    if scenes is not None and program in scenes.SHADER_NAMES:
+    from dirax import scenes  # the benchmark scenes ship with dirax (and load only when named)
+
+    if program in scenes.SHADER_NAMES:
         if geometry not in scenes.GEOMETRIES:
             raise TuneError(f"unknown geometry {geometry!r}; choose one of {scenes.GEOMETRIES}")
         if parallax not in scenes.PARALLAX:
@@ -259,10 +259,11 @@ def run_tuning(program, options: TuneOptions = TuneOptions()) -> TuneResult:
     out = None if options.out is None else Path(options.out)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
+    cache: Path | None = None
     if options.cache_dir is not None:
         cache = Path(options.cache_dir)
-    else:
-        cache = out / "cache" if out else None
+    elif out is not None:
+        cache = out / "cache"
     evaluator = Evaluator(
         plan.program,
         plan.space,
@@ -314,7 +315,8 @@ def _plan(program, options: TuneOptions) -> _Plan:
         check_sigma(options.sigma, len(prog.axes))
     except SmoothingError as error:
         raise TuneError(f"sigma: {error}") from None
-    size = tuple(options.size or default_size(prog))
+    width, height = options.size or default_size(prog)
+    size = (width, height)
     started = time.monotonic()
     rules = DORN_ONLY if options.dorn_only else RULES
     space = Space.of(prog, rules)

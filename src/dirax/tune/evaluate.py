@@ -85,7 +85,8 @@ class Evaluator:
         import jax.numpy as jnp
 
         self.program, self.space, self.graph = program, space, space.graph
-        self.size, self.sigma, self.max_nodes = tuple(size), float(sigma), max_nodes
+        width, height = size
+        self.size, self.sigma, self.max_nodes = (width, height), float(sigma), max_nodes
         self.sigmas = (self.sigma,) * len(self.graph.axes)
         self.timer = timer or default_timer
         self.params = resolve(program.params, None, program.name)
@@ -100,7 +101,7 @@ class Evaluator:
         }
         self.points = T.random_points(self.size, points, seed, self.time_param is not None)
         self.cache_dir = cache_dir
-        self._rho_table = None
+        self._rho_table: dict[int, float] | None = None  # node id -> constant rho, built once
         self.scores: dict[Variant, Score] = {}
         self.base_fn = self._compile(self.graph)
         key = f"{self._cache_key()}_p{points}_s{truth_samples}"
@@ -190,8 +191,8 @@ class Evaluator:
                 return self._failed(f"non-finite output at {bad} of the error points", nodes)
             error = T.rms_error(values, self.truth)
             seconds = self.timer(self._timed(fn), nodes)
-        except Exception as error:  # any failure of one variant must not end the search
-            return self._failed(f"{type(error).__name__}: {error}", 0)
+        except Exception as failure:  # any failure of one variant must not end the search
+            return self._failed(f"{type(failure).__name__}: {failure}", 0)
         return Score(
             error / max(self.reference_error, 1e-12),
             seconds / self._baseline_now(),

@@ -261,7 +261,10 @@ def plot_strip(result, evaluator, path: Path, image_spp: int) -> Path:
     truth = evaluator.truth_image(image_spp)
     ours = result.pick(STRIP_MAX_TIME) if result.front else None
     ss = equal_time_samples(result, ours.time if ours else 1.0)
-    panels = [("no AA", evaluator.image(None), 1.0, 1.0)]
+    # (title, image, error, seconds); the ground truth has neither
+    panels: list[tuple[str, np.ndarray, float | None, float | None]] = [
+        ("no AA", evaluator.image(None), 1.0, 1.0)
+    ]
     if ours is not None:
         panels.append(("ours", evaluator.image(ours.variant), ours.error, ours.time))
     if ss is not None:

@@ -167,4 +167,6 @@ def jittered_mean(evaluate, points: Points, samples: int, sigma: float, seed: in
         values = evaluate(batch).reshape(-1, len(points), k).sum(axis=-1)
         total = values.astype(np.float64) if total is None else total + values
         done += k
+    if total is None:
+        raise ValueError(f"jittered_mean needs samples >= 1, got {samples}")
     return total / samples
