@@ -153,6 +153,9 @@ def load_targets(targets) -> list[tuple[str, np.ndarray]]:
     return frames
 
 
+_VECTORS = {2: vec2, 3: vec3, 4: vec4}  # a frozen vector parameter by its size
+
+
 def only(program: Program, values: dict, free) -> Program:
     """`program` with every parameter but `free` frozen at `values`: a smaller search space
     (the depth-only pass, and later keyframes with the rope's look held)."""
@@ -162,11 +165,11 @@ def only(program: Program, values: dict, free) -> Program:
     for name, spec in specs.items():
         if name not in free:
             v = [float(c) for c in np.atleast_1d(values[name])]
-            frozen[name] = (None, vec2, vec3, vec4)[len(v) - 1](*v) if spec.is_vector else v[0]
+            frozen[name] = _VECTORS[len(v)](*v) if spec.is_vector else v[0]
     declarations = {}  # the free ones as declared (range, init, scale), defaulting to `values`
     for name in free:
-        v = tuple(float(c) for c in np.atleast_1d(values[name]))
-        declarations[name] = replace(program.declarations[name], default=v)
+        default = tuple(float(c) for c in np.atleast_1d(values[name]))
+        declarations[name] = replace(program.declarations[name], default=default)
     fn = program.fn
 
     def view(x, y, p):
@@ -332,7 +335,8 @@ def _fit_size(shape, size) -> tuple[int, int]:
     h0, w0 = shape[:2]
     if size is None:
         size = (w0, h0) if w0 <= MAX_WIDTH else (MAX_WIDTH, max(2, round(h0 * MAX_WIDTH / w0)))
-    return tuple(int(s) for s in size)
+    width, height = size
+    return (int(width), int(height))
 
 
 def _logger(progress: bool):
@@ -345,7 +349,10 @@ def _logger(progress: bool):
 
 def _fit_keyframes(frames, images, size, rng, options, fit_options, log) -> list[Keyframe]:
     """Steps 1-2 over the keyframes in order, each fit started from the previous result."""
-    params, counts, lineage, keyframes = {}, (), [], []
+    params: dict = {}  # the rope's fitted parameters so far, name -> value
+    counts: tuple[int, ...] = ()
+    lineage: list[list[float]] = []
+    keyframes: list[Keyframe] = []
     for f, ((source, _), target) in enumerate(zip(frames, images, strict=True)):
         tick = time.perf_counter()
         rope = (params, counts, lineage)

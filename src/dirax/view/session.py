@@ -13,6 +13,7 @@ import math
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,6 +22,9 @@ from dirax.compile import compile_graph
 from dirax.dsl.params import resolve
 from dirax.errors import DiraxError, ParamError
 from dirax.view.values import parse_values
+
+if TYPE_CHECKING:
+    from dirax.program import Program
 
 
 def _finite(v: float) -> float | None:
@@ -55,7 +59,7 @@ class ViewSession:
     """The program shown by the page, its current values (name -> float64 array, every
     declared parameter) and the params.json the page saves to."""
 
-    program: object
+    program: Program
     values: dict[str, np.ndarray]
     save_path: Path
     origin: str | None = None
@@ -100,7 +104,8 @@ class ViewSession:
     def size(self) -> tuple[int, int]:
         from dirax.shaders import default_size
 
-        return tuple(default_size(self.program))
+        width, height = default_size(self.program)
+        return (width, height)
 
     def current(self) -> dict:
         """The current values as params.json writes them: a number or a list per name."""
