@@ -49,7 +49,11 @@ from dirax.transforms.smooth import SmoothOptions, smooth_transform
 
 # transform name -> IR -> IR function (with its options as second argument, for those named in
 # TRANSFORM_OPTIONS); later transforms (trace) add entries
-TRANSFORMS: dict[str, Callable[..., Graph]] = {"ad": ad_transform, "adelta": adelta_transform, "smooth": smooth_transform}
+TRANSFORMS: dict[str, Callable[..., Graph]] = {
+    "ad": ad_transform,
+    "adelta": adelta_transform,
+    "smooth": smooth_transform,
+}
 # transform name -> the CompileOptions field holding its options (passed as second argument)
 TRANSFORM_OPTIONS = {"adelta": "adelta", "smooth": "smoothing"}
 ALL_FIELDS = "all"  # options.fields: every output of the graph, per sample

@@ -66,7 +66,7 @@ def render_program(spec: str, smooth: str | None):
 
         data = read_variant_file(smooth)
     program = _scene_program(spec, data, smooth) if is_scene(spec) else load_program(spec)
-    if data is None:
+    if data is None or smooth is None:  # both or neither: data is the file `smooth` names
         return program, program
     from dirax.smoothing import smooth as smooth_program
     from dirax.tune.variants import Space, variant_from_json

@@ -176,6 +176,7 @@ class FitState:
     RUNNING, STALLED, DROPPED = 0, 1, 2
 
 
+HISTORY_KEYS: tuple[str, ...]  # typed here: FitState's history default (above) reads it
 HISTORY_KEYS = ("iteration", "stage", "time", "loss", "mse", "noisy_mse", "running")
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -75,7 +76,7 @@ class MultiscaleLoss:
     plain full-resolution MSE. `__call__(image, weights)` is the weighted sum a stage optimises.
     """
 
-    def __init__(self, target: np.ndarray):
+    def __init__(self, target: np.ndarray | jax.Array):
         target = jnp.asarray(target, dtype=jnp.float32)
         if target.ndim == 2:
             target = target[..., None]

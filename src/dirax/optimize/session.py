@@ -12,6 +12,7 @@ import signal
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -35,6 +36,9 @@ from dirax.optimize.prune import prune as prune_components
 from dirax.optimize.space import ParamSpace, resampled
 from dirax.optimize.success import SUCCESS_FACTOR, summarize
 
+if TYPE_CHECKING:
+    from dirax.program import Program
+
 
 class FitInterrupted(FitError):
     """The fit was interrupted (Ctrl-C); a checkpoint was written to resume from."""
@@ -47,7 +51,7 @@ class FitResult:
     size; `times`/`errors` are (iterations, restarts) tables of each restart's clock and
     recorded full-resolution MSE (nan once it stopped)."""
 
-    program: object
+    program: Program
     params: dict
     image: np.ndarray
     initial: np.ndarray
@@ -177,7 +181,7 @@ class _Progress:
     def __init__(self, enabled: bool, config: FitConfig):
         self.enabled = enabled
         self.config = config
-        self.bar = None
+        self.bar: Any = None  # the tqdm bar once open() ran (tqdm ships no type hints)
 
     def log(self, message):
         if not self.enabled:

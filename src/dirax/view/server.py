@@ -57,7 +57,8 @@ class ViewServer(ThreadingHTTPServer):
 
     def server_bind(self) -> None:  # no reverse DNS look-up of the host (HTTPServer's getfqdn)
         socketserver.TCPServer.server_bind(self)
-        self.server_name, self.server_port = self.server_address[:2]
+        host, port = self.server_address[:2]
+        self.server_name, self.server_port = str(host), int(port)
 
     @property
     def url(self) -> str:
