@@ -379,20 +379,9 @@ def lower_region(graph: Graph, region_shape, cache: CompileCache | None = None):
     cache = CACHE if cache is None else cache
 
     def build():
-        import jax
-        import jax.numpy as jnp
+        from dirax.backends.jax.dense import lower_region as lower_jax_region
 
-        from dirax.backends.common import check_supported
-        from dirax.backends.jax.dense import region_values
-        from dirax.backends.jax.lowering import SUPPORTED
-
-        check_supported(graph, SUPPORTED, "jax")
-        shape = tuple(region_shape)
-
-        def run(params, origin, seed):
-            return jnp.stack(region_values(graph, shape, origin, params, {}, seed))
-
-        return jax.jit(run)
+        return lower_jax_region(graph, region_shape)
 
     fn = cache.build("lower", build)
     _REGION_FUNCTIONS[key] = (graph, fn)

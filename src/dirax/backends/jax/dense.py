@@ -124,6 +124,20 @@ def region_values(graph: Graph, region_shape, origin, params, inputs, seed):
     return [jnp.broadcast_to(values[o.id], array_shape).astype(jnp.float32) for o in graph.outputs]
 
 
+def lower_region(graph: Graph, region_shape):
+    """A jitted `fn(params, origin, seed) -> (outputs, *array shape)` float32 array: every
+    output of `graph` over a region of `region_shape` samples (axis order) whose first sample
+    has grid index `origin` (an int32 vector, one per axis). AXIS and RANDOM read the global
+    index, so blocks of a grid give the values the whole grid gives there."""
+    check_supported(graph, SUPPORTED, "jax")
+    shape = tuple(region_shape)
+
+    def run(params, origin, seed):
+        return jnp.stack(region_values(graph, shape, origin, params, {}, seed))
+
+    return jax.jit(run)
+
+
 def _pad_input(field, grid: Grid, before, after):
     """Zero-pad a field laid out over `grid` by `before`/`after` samples per axis."""
     widths = [(before[a], after[a]) for a in reversed(range(len(grid.shape)))]
