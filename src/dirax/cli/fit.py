@@ -8,6 +8,7 @@ Part of the command line (`dirax.cli.main` registers `add_parser`); the work is 
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 
 from dirax.cli.args import EXIT_INTERRUPTED, add_target_arguments, optional_size
@@ -70,7 +71,7 @@ def cmd_fit(args, out) -> int:
             schedule=args.schedule,
         )
     except FitInterrupted as stop:
-        print(f"dirax: {stop}", file=out)
+        print(f"dirax: {stop}", file=sys.stderr)  # one line, where errors go
         return EXIT_INTERRUPTED
     print_fit(result, out)
     return 0

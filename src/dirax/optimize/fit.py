@@ -25,6 +25,7 @@ import optax
 from dirax.analysis import dirac_params
 from dirax.errors import FitError, check_seed
 from dirax.jax_api import jax_function
+from dirax.optimize.channels import match_channels
 from dirax.optimize.loss import MultiscaleLoss, stage_length, stage_weights
 from dirax.optimize.space import ParamSpace, resampled
 from dirax.random_variables import SCALE_SUFFIX, with_random_variables
@@ -87,12 +88,15 @@ def fit_model(program, config: FitConfig):
 
 
 class Objective:
-    """The batched step of a fit: render, loss, gradient by `method`, Adam, projection."""
+    """The batched step of a fit: render, loss, gradient by `method`, Adam, projection.
+    `target` is (H, W, 3), or (H, W, 4) straight RGBA for a vec4 model; `match`
+    (`channels.match_channels`) says what of it the model's output is compared with."""
 
     def __init__(self, model, target, config: FitConfig):
         self.config = config
         self.space = ParamSpace.of(model)
-        self.loss = MultiscaleLoss(target)
+        self.match = match_channels(model.output_size, target)
+        self.loss = MultiscaleLoss(self.match.target)
         width, height = config.size
         method = config.method if config.method in ("adelta", "ad") else "ad"
         self.render = jax_function(model, width, height, method=method)
@@ -109,8 +113,9 @@ class Objective:
         self.evaluate = jax.jit(jax.vmap(self._evaluate, in_axes=(0, None, 0)))
 
     def image(self, u, seed):
+        """The image the loss compares (`match.compared` of the model's render)."""
         theta = self.space.to_theta(u)
-        return self.render(self.space.to_dict(theta), seed)
+        return self.match.compared(self.render(self.space.to_dict(theta), seed))
 
     def _evaluate(self, u, weights, seed):
         terms = self.loss.terms(self.image(u, seed))
@@ -417,4 +422,10 @@ def clean_best(space: ParamSpace, base_space: ParamSpace, u: np.ndarray) -> np.n
 
 
 def psnr_of_mse(mse: float) -> float:
-    return math.inf if mse <= 0 else 10.0 * math.log10(1.0 / mse)
+    """10 log10(1 / mse) in dB for images in [0, 1]: inf for 0, -inf for an infinite error
+    (no restart measured yet), nan for nan."""
+    if math.isnan(mse):
+        return math.nan
+    if mse <= 0:
+        return math.inf
+    return -math.inf if math.isinf(mse) else 10.0 * math.log10(1.0 / mse)

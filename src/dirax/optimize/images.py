@@ -2,7 +2,9 @@
 
 The first step of `dirax fit`: whatever the user hands in (8- or 16-bit PNG, JPEG, grey,
 palette, RGBA) becomes an (H, W, 3) float32 array in [0, 1] at the render size. Transparency is
-composited onto the background colour, since a shader draws an opaque picture.
+composited onto the background colour, since most shaders draw an opaque picture; with
+`keep_alpha` (a vec4 program's fit, `optimize.channels`) an image with alpha stays (H, W, 4)
+straight RGBA. Non-finite values (a float array handed to `dx.fit`) are refused here.
 """
 
 from __future__ import annotations
@@ -36,8 +38,9 @@ def _as_float(image) -> np.ndarray:
     return data[..., None] if data.ndim == 2 else data
 
 
-def read_image(path, background=(1.0, 1.0, 1.0)) -> np.ndarray:
-    """An image file -> (H, W, 3) float32 in [0, 1]; alpha composited over `background`."""
+def read_image(path, background=(1.0, 1.0, 1.0), keep_alpha: bool = False) -> np.ndarray:
+    """An image file -> (H, W, 3) float32 in [0, 1]; alpha composited over `background`, or
+    kept as (H, W, 4) straight RGBA with `keep_alpha` (an image without alpha stays RGB)."""
     from PIL import Image, UnidentifiedImageError
 
     file = Path(path)
@@ -62,6 +65,8 @@ def read_image(path, background=(1.0, 1.0, 1.0)) -> np.ndarray:
         colour = data[..., :-1]
         if colour.shape[-1] == 1:
             colour = np.repeat(colour, 3, axis=-1)
+        if keep_alpha:
+            return np.concatenate([colour, alpha], axis=-1).astype(np.float32)
         data = colour * alpha + np.asarray(background, dtype=np.float64) * (1.0 - alpha)
     elif channels == 1:
         data = np.repeat(data, 3, axis=-1)
@@ -104,10 +109,24 @@ def resize(image: np.ndarray, size: tuple[int, int], name: str = "target") -> np
     return np.clip(np.stack(channels, axis=-1), 0.0, 1.0).astype(np.float32)
 
 
-def load_target(path, size=None, background=(1.0, 1.0, 1.0)) -> np.ndarray:
+def load_target(path, size=None, background=(1.0, 1.0, 1.0), keep_alpha=False) -> np.ndarray:
     """Read `path` and resize it to `size` (width, height; default `default_size`)."""
-    image = read_image(path, background)
+    image = read_image(path, background, keep_alpha)
     return resize(image, tuple(size) if size else default_size(image.shape), "target")
+
+
+def check_finite(image: np.ndarray, name: str = "target") -> np.ndarray:
+    """`image` when every value is finite; else an ImageError before anything compiles (a
+    NaN in the target makes every restart's loss NaN)."""
+    bad = ~np.isfinite(image)
+    if bad.any():
+        where = np.argwhere(bad)[0]
+        raise ImageError(
+            f"the {name} holds {int(bad.sum())} NaN/Inf values (the first at row {where[0]}, "
+            f"column {where[1]}); every restart's loss would be NaN. Replace them (e.g. "
+            "np.nan_to_num(target)) before fitting"
+        )
+    return image
 
 
 def to_uint8(image: np.ndarray) -> np.ndarray:

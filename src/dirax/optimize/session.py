@@ -1,6 +1,12 @@
 """`dx.fit`: one fit from a program and a target to a FitResult, with progress, checkpoints,
 resume, pruning and the output files. The user-facing layer over `optimize.fit` (the
 batched loop), `optimize.checkpoint` and `optimize.report`; `dirax fit` is a thin CLI on top.
+
+Before anything compiles, the request is checked: a 2-D program with 1 to 4 outputs
+(`optimize.channels` says what each shape is compared with), a finite target. The phases
+are marked for `optimize.interrupts`: compiling and computing the results may end at once
+on Ctrl-C, the loop stops between iterations with a checkpoint, writes finish first. A fit
+whose restarts all went NaN ends with a FitError naming the first node (`optimize.nonfinite`).
 """
 
 from __future__ import annotations
@@ -16,7 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from dirax.errors import FitError, ImageError
-from dirax.optimize import checkpoint, report
+from dirax.optimize import checkpoint, interrupts, nonfinite, report
+from dirax.optimize.channels import ChannelMatch
 from dirax.optimize.fit import (
     FitConfig,
     FitState,
@@ -30,7 +37,7 @@ from dirax.optimize.fit import (
     psnr_of_mse,
     run_loop,
 )
-from dirax.optimize.images import default_size, load_target, psnr, resize
+from dirax.optimize.images import check_finite, default_size, load_target, psnr, resize
 from dirax.optimize.prune import prune as prune_components
 from dirax.optimize.space import ParamSpace, resampled
 from dirax.optimize.success import SUCCESS_FACTOR, summarize
@@ -45,7 +52,9 @@ class FitResult:
     """What a fit found. `params` are the best restart's clean parameters (no noise scales)
     of `program` (pruned when components were removed); `image` renders them at the fit
     size; `times`/`errors` are (iterations, restarts) tables of each restart's clock and
-    recorded full-resolution MSE (nan once it stopped)."""
+    recorded full-resolution MSE (nan once it stopped). `image`, `initial` and `target` are
+    (H, W, 3) pictures of what the fit compared (`comparison`: a scalar program's grey, a
+    vec4 one's RGBA over the background, ...); `mse` is measured on the compared values."""
 
     program: object
     params: dict
@@ -66,6 +75,7 @@ class FitResult:
     restart_seconds: np.ndarray  # (restarts,) compute time each restart ran
     success: dict = field(default_factory=dict)
     files: dict = field(default_factory=dict)
+    comparison: str = "rgb"  # ChannelMatch.kind: rgb, grey, rg, rgba or over
 
     @property
     def psnr(self) -> float:
@@ -88,6 +98,7 @@ class FitResult:
             "restart_best_mse": finite,
             "restarts_dropped": [i for i, s in enumerate(self.status) if s == "dropped"],
             "success": self.success,
+            "compared_as": self.comparison,
             "config": self.config.to_json(),
         }
 
@@ -96,16 +107,18 @@ def _finite(value: float):
     return value if math.isfinite(value) else None
 
 
-def target_array(target, size) -> np.ndarray:
-    """A target given as a path or an array -> (H, W, 3) float32 at `size` (or its default)."""
+def target_array(target, size, keep_alpha: bool = False) -> np.ndarray:
+    """A target given as a path or an array -> (H, W, 3) float32 at `size` (or its default);
+    (H, W, 4) straight RGBA with `keep_alpha` when it has alpha. NaN/Inf are refused."""
     if isinstance(target, (str, Path)):
-        return load_target(target, size)
+        return check_finite(load_target(target, size, keep_alpha=keep_alpha))
     image = np.asarray(target, dtype=np.float32)
     if image.ndim == 2:
         image = np.repeat(image[..., None], 3, axis=-1)
     if image.ndim != 3 or image.shape[-1] not in (3, 4) or min(image.shape[:2]) < 2:
         raise ImageError(f"a target array must be (H, W, 3) with H, W >= 2, got {image.shape}")
-    if image.shape[-1] == 4:
+    check_finite(image)
+    if image.shape[-1] == 4 and not keep_alpha:
         image = image[..., :3] * image[..., 3:] + (1.0 - image[..., 3:])
     return resize(image, tuple(size) if size else default_size(image.shape))
 
@@ -182,7 +195,10 @@ class _Progress:
     def log(self, message):
         if not self.enabled:
             return
-        (self.bar.write if self.bar is not None else print)(f"dirax fit: {message}")
+        if self.bar is not None:
+            self.bar.write(f"dirax fit: {message}")
+        else:  # flushed: a pipe reader (or a user about to press Ctrl-C) sees it now
+            print(f"dirax fit: {message}", flush=True)
 
     def open(self, state: FitState):
         self.bar = _bar(self.config.iters, state.iteration, self.enabled)
@@ -191,10 +207,10 @@ class _Progress:
         running = state.status == FitState.RUNNING
         best = float(np.min(state.best_mse))
         median = np.median(loss[running]) if running.any() else np.nan
+        quality = f"{best:.4g} ({psnr_of_mse(best):.1f} dB)" if math.isfinite(best) else "none yet"
         self.bar.set_postfix_str(
             f"stage {state.stage_index + 1} | restarts {int(running.sum())}/{self.config.restarts} "
-            f"running | loss {median:.4g} | best mse "
-            f"{best:.4g} ({psnr_of_mse(best):.1f} dB)",
+            f"running | loss {median:.4g} | best mse {quality}",
             refresh=False,
         )
         self.bar.update(1)
@@ -250,30 +266,69 @@ def fit(
 def fit_with(program, target, options: FitOptions) -> FitResult:
     """`fit` with its keywords gathered in `options`: check, compile, run, report."""
     _check_request(program, options)
-    target = target_array(target, options.size)
+    target = target_array(target, options.size, keep_alpha=program.output_size == 4)
     config = _fit_config(options, (target.shape[1], target.shape[0]))
-    view, model = fit_model(program, config)
-    objective = Objective(model, target, config)
-    fingerprint = _fingerprint(program, target, config)
-    state = _start_state(objective, options, fingerprint)
     progress = _Progress(options.progress, config)
-    progress.log(_compile_message(program, config, objective, model is not view))
-    step = compile_step(objective, state, progress.log)
+    with interrupts.abandonable(_stop_note(options, "compiling the fit's step")):
+        view, model = fit_model(program, config)
+        objective = Objective(model, target, config)
+        fingerprint = _fingerprint(program, target, config)
+        state = _start_state(objective, options, fingerprint)
+        if objective.match.note:
+            progress.log(objective.match.note)
+        progress.log(_compile_message(program, config, objective, model is not view))
+        step = compile_step(objective, state, progress.log)
     state = _run(objective, state, step, progress, options.out, fingerprint)
+    if (state.status == FitState.DROPPED).all():
+        raise FitError(_all_dropped_message(objective, model, state, options.out))
     threshold, prune = options.threshold, options.prune
-    result = _result(
-        program, view, objective, state, target, config, threshold, prune, progress.log
-    )
+    with interrupts.abandonable(_stop_note(options, "computing the fit's results", done=True)):
+        result = _result(program, view, objective, state, config, threshold, prune, progress.log)
     if options.out is not None:
-        result.files = report.write_outputs(options.out, result)
+        with interrupts.held():
+            result.files = report.write_outputs(options.out, result)
     return result
 
 
 def _check_request(program, options: FitOptions) -> None:
+    """What can be refused before the target is read and anything compiles."""
+    if len(program.axes) != 2:
+        raise FitError(
+            f"fit matches an image: it needs a 2-D program over x, y (dx.program(..., "
+            f"axes=('x', 'y'))), and {program.name!r} has the axes {tuple(program.axes)}. "
+            "Render it over a 2-D grid to fit it"
+        )
+    if program.output_size not in (0, 2, 3, 4):
+        raise FitError(
+            f"fit compares a scalar, vec2, vec3 or vec4 program with an image; "
+            f"{program.name!r} returns {program.output_size} values per pixel"
+        )
     if not program.params:
         raise FitError(f"program {program.name!r} has no parameters to fit")
     if options.resume and options.out is None:
         raise FitError("resume needs the output directory of the fit to continue (out=...)")
+
+
+def _stop_note(options: FitOptions, doing: str, done: bool = False) -> str:
+    """What a stop while `doing` leaves (the line `dirax fit` prints on Ctrl-C then)."""
+    out = options.out
+    if out is None:
+        return f"{doing}; nothing was kept (no output folder)"
+    if done:
+        return f"{doing}; the loop's checkpoint is in {out}: --resume {out} writes them"
+    if options.resume:
+        return f"{doing}; {Path(out) / checkpoint.CHECKPOINT} is as it was: --resume {out}"
+    return f"{doing}; nothing was written"
+
+
+def _all_dropped_message(objective, model, state: FitState, out) -> str:
+    """Every restart went NaN/Inf: which node did first, and where the checkpoint is."""
+    why = nonfinite.explain(objective, model, state).rstrip(".")
+    kept = f" The checkpoint in {out} holds the fit up to there." if out is not None else ""
+    return (
+        f"every restart's loss or gradient turned NaN/Inf, so there is no result to "
+        f"report. The first was {why}.{kept}"
+    )
 
 
 def _fit_config(options: FitOptions, size: tuple[int, int]) -> FitConfig:
@@ -321,7 +376,13 @@ def _compile_message(program, config: FitConfig, objective: Objective, noisy: bo
 def _run(objective, state, step, progress: _Progress, out, fingerprint) -> FitState:
     """The loop under a progress bar; Ctrl-C stops it with a checkpoint (when `out`)."""
     progress.open(state)
-    saver = (lambda s: checkpoint.save(out, s, fingerprint)) if out is not None else None
+    saver = None
+    if out is not None:
+
+        def saver(s):  # a stop waits until the checkpoint is whole
+            with interrupts.held():
+                checkpoint.save(out, s, fingerprint)
+
     try:
         with _StopOnSignal() as stop:
             state = run_loop(
@@ -344,8 +405,10 @@ def _run(objective, state, step, progress: _Progress, out, fingerprint) -> FitSt
     return state
 
 
-def _result(program, view, objective, state, target, config, threshold, prune, log):
+def _result(program, view, objective, state, config, threshold, prune, log):
     space = objective.space
+    match: ChannelMatch = objective.match
+    target = match.target
     base_space = ParamSpace.of(view)
     best = best_restart(state)
     theta = clean_best(space, base_space, state.best_u[best])
@@ -354,9 +417,10 @@ def _result(program, view, objective, state, target, config, threshold, prune, l
     width, height = config.size
 
     def render(prog, values, k=1):
-        """prog at the fit size; with k > 1, k x k samples per pixel averaged (a box filter)."""
+        """prog at the fit size, as compared (`match`); with k > 1, k x k samples per pixel
+        averaged (a box filter)."""
         view = resampled(prog, (width * k, height * k))
-        image = np.asarray(view.render(width * k, height * k, values))
+        image = np.asarray(match.compared(view.render(width * k, height * k, values)))
         return image.reshape(height, k, width, k, -1).mean(axis=(1, 3)) if k > 1 else image
 
     def error(prog, values):
@@ -385,9 +449,9 @@ def _result(program, view, objective, state, target, config, threshold, prune, l
     return FitResult(
         program=fitted,
         params=params,
-        image=image,
-        initial=render(program, base_space.to_json(initial), k),
-        target=target,
+        image=match.picture(image),
+        initial=match.picture(render(program, base_space.to_json(initial), k)),
+        target=match.picture(target),
         config=config,
         best_restart=best,
         mse=mse,
@@ -401,6 +465,7 @@ def _result(program, view, objective, state, target, config, threshold, prune, l
         wall_seconds=float(state.wall),
         restart_seconds=np.asarray(state.clock, dtype=np.float64),
         success=summarize(times, errors, state.clock, chosen),
+        comparison=match.kind,
     )
 
 
