@@ -50,7 +50,7 @@ COMMANDS = (listing, info, render, grad_map, fit, compare, export, view, sequenc
 # commands that may end at once inside an abandonable phase: `fit` alone. compare and
 # fit-sequence run fits too, but keep what they finished when stopped (KeyboardInterrupt)
 EXIT_AT_ONCE = frozenset({"fit"})
-SIGNAL_NAMES = {signal.SIGINT: "Ctrl-C (SIGINT)", signal.SIGTERM: "SIGTERM"}
+SIGNAL_NAMES: dict[int, str] = {signal.SIGINT: "Ctrl-C (SIGINT)", signal.SIGTERM: "SIGTERM"}
 
 
 class Terminated(KeyboardInterrupt):
@@ -132,6 +132,7 @@ class _Signals:
     def _watch(self) -> None:
         """The watcher thread: each byte is a signal's number (`set_wakeup_fd`). It acts only
         when our handler is the one installed (not the fit loop's, nor a write's hold)."""
+        assert self._pipe is not None
         while data := os.read(self._pipe[0], 64):
             for signum in data:
                 if signum not in SIGNAL_NAMES:

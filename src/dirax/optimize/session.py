@@ -317,7 +317,7 @@ def _stop_note(options: FitOptions, doing: str, done: bool = False) -> str:
     if done:
         return f"{doing}; the loop's checkpoint is in {out}: --resume {out} writes them"
     if options.resume:
-        return f"{doing}; {Path(out) / checkpoint.CHECKPOINT} is as it was: --resume {out}"
+        return f"{doing}; {out}/{checkpoint.CHECKPOINT} is as it was: --resume {out}"
     return f"{doing}; nothing was written"
 
 
@@ -400,7 +400,7 @@ def _run(objective, state, step, progress: _Progress, out, fingerprint) -> FitSt
             f"Continue with --resume {out}"
         ) from None
     progress.bar.close()
-    if saver:
+    if saver is not None:
         saver(state)
     return state
 
