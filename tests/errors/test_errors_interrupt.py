@@ -92,3 +92,18 @@ def test_sigterm_while_compiling_a_resume_leaves_the_checkpoint(target, tmp_path
     assert f"--resume {out}" in lines[0] and checkpoint.CHECKPOINT in lines[0]
     assert "Traceback" not in stderr + "".join(stdout)
     assert {p.name: _digest(p) for p in out.iterdir()} == before  # untouched, no .tmp
+
+
+def test_a_write_holds_the_signal_until_it_is_done():
+    from dirax.optimize import interrupts
+
+    done = []
+    with interrupts.abandonable("compiling"):
+        assert interrupts.abandon_note() == "compiling"
+        with pytest.raises(KeyboardInterrupt):
+            with interrupts.held():
+                assert interrupts.abandon_note() is None  # a write: never end at once
+                os.kill(os.getpid(), signal.SIGINT)
+                done.append("written")  # reached: the signal waited
+        assert done == ["written"]
+    assert interrupts.abandon_note() is None

@@ -2,7 +2,7 @@
 resume, pruning and the output files. The user-facing layer over `optimize.fit` (the
 batched loop), `optimize.checkpoint` and `optimize.report`; `dirax fit` is a thin CLI on top.
 
-Before anything compiles, the request is checked: a 2-D program with 1 to 4 outputs
+Before anything compiles, the request is checked: a 2-D program of scalar or vec2-4 output
 (`optimize.channels` says what each shape is compared with), a finite target. The phases
 are marked for `optimize.interrupts`: compiling and computing the results may end at once
 on Ctrl-C, the loop stops between iterations with a checkpoint, writes finish first. A fit
