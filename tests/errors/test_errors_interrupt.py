@@ -100,10 +100,9 @@ def test_a_write_holds_the_signal_until_it_is_done():
     done = []
     with interrupts.abandonable("compiling"):
         assert interrupts.abandon_note() == "compiling"
-        with pytest.raises(KeyboardInterrupt):
-            with interrupts.held():
-                assert interrupts.abandon_note() is None  # a write: never end at once
-                os.kill(os.getpid(), signal.SIGINT)
-                done.append("written")  # reached: the signal waited
+        with pytest.raises(KeyboardInterrupt), interrupts.held():
+            assert interrupts.abandon_note() is None  # a write: never end at once
+            os.kill(os.getpid(), signal.SIGINT)
+            done.append("written")  # reached: the signal waited
         assert done == ["written"]
     assert interrupts.abandon_note() is None
