@@ -91,14 +91,19 @@ class MethodRun:
             "method": self.name,
             "label": self.label,
             "variant": self.variant,
-            "best_mse": self.best_error,
-            "psnr_db": psnr_of_mse(self.best_error),
+            # a method whose every restart failed has no finite error: JSON null, not NaN/inf
+            "best_mse": finite_or_none(self.best_error),
+            "psnr_db": finite_or_none(psnr_of_mse(self.best_error)),
             "best_mse_clean_render": getattr(self.result, "mse_1spp", self.result.mse),
             "iterations_per_second": self.iterations_per_second,
             "restart_seconds": [float(t) for t in self.total],
             "success": self.result.success,
             "variants": self.tried,
         }
+
+
+def finite_or_none(value: float) -> float | None:
+    return float(value) if math.isfinite(value) else None
 
 
 @dataclass
@@ -253,7 +258,7 @@ def _keep(runs: dict, variant: Variant, outcome) -> MethodRun:
     SPSA*: "the minimum error across all restarts", §3.4.1)."""
     times, errors, total = _tables(outcome)
     candidate = MethodRun(variant.method, variant.label, outcome, times, errors, total)
-    entry = {"variant": variant.label, "best_mse": candidate.best_error}
+    entry = {"variant": variant.label, "best_mse": finite_or_none(candidate.best_error)}
     entry |= {"succeeded": outcome.success["succeeded"], "seconds": float(total.sum())}
     if variant.options.get("method") == "spsa":
         entry["iters"] = outcome.config.iters
