@@ -48,6 +48,11 @@ class FitError(DiraxError):
     """A fit cannot start or resume (bad settings, a corrupt or mismatched checkpoint)."""
 
 
+class OutputError(DiraxError):
+    """An output folder or file cannot be used: a file in the way, read-only, a full disk,
+    or another run's files that would be overwritten."""
+
+
 class GradientError(DiraxError):
     """A gradient was asked for in a way that cannot work (unknown method, bad step, ...)."""
 

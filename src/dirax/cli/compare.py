@@ -11,29 +11,32 @@ from pathlib import Path
 
 from dirax.cli.args import EXIT_INTERRUPTED, add_target_arguments, optional_size
 from dirax.loader import load_program
+from dirax.optimize import rundir
 
 
 def cmd_compare(args, out) -> int:
     from dirax.optimize.compare import CompareInterrupted, compare, markdown_table
 
     program = load_program(args.shader)
-    try:
-        result = compare(
-            program,
-            args.target,
-            size=optional_size(args.size),
-            restarts=args.restarts,
-            iters=args.iters,
-            seed=args.seed,
-            out=Path(args.out or f"out/{program.name}-compare"),
-            methods=args.methods,
-            budget_factor=args.budget_factor,
-            quick=args.quick,
-            progress=not args.quiet,
-        )
-    except CompareInterrupted as stop:
-        print(f"dirax: {stop}", file=out)
-        return EXIT_INTERRUPTED
+    folder = Path(args.out or f"out/{program.name}-compare")
+    with rundir.claim(folder, "compare", force=args.force):
+        try:
+            result = compare(
+                program,
+                args.target,
+                size=optional_size(args.size),
+                restarts=args.restarts,
+                iters=args.iters,
+                seed=args.seed,
+                out=folder,
+                methods=args.methods,
+                budget_factor=args.budget_factor,
+                quick=args.quick,
+                progress=not args.quiet,
+            )
+        except CompareInterrupted as stop:
+            print(f"dirax: {stop}", file=out)
+            return EXIT_INTERRUPTED
     print(markdown_table(result), file=out)
     for name, path in result.files.items():
         print(f"wrote {path}{'/' if name in result.runs else ''}", file=out)
@@ -68,6 +71,7 @@ def add_parser(sub) -> None:
         help=f"each baseline may run F x ours' loop time (default {DEFAULT_BUDGET_FACTOR:g})",
     )
     p.add_argument("--quick", action="store_true", help="a reduced variant set (smoke runs)")
+    p.add_argument("--force", action="store_true", help=rundir.FORCE_HELP)
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(run=cmd_compare)
 

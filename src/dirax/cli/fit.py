@@ -13,6 +13,7 @@ from pathlib import Path
 from dirax.cli.args import EXIT_INTERRUPTED, add_target_arguments, optional_size
 from dirax.errors import DiraxError
 from dirax.loader import load_program
+from dirax.optimize import rundir
 from dirax.optimize.fit import METHODS, psnr_of_mse
 
 
@@ -52,26 +53,28 @@ def cmd_fit(args, out) -> int:
     out_dir = Path(args.resume or args.out or f"out/{program.name}")
     if args.resume and args.out and Path(args.out) != Path(args.resume):
         raise DiraxError("--resume DIR continues the fit in DIR; drop --out or give the same DIR")
-    try:
-        result = fit(
-            program,
-            args.target,
-            size=optional_size(args.size),
-            restarts=args.restarts,
-            iters=args.iters,
-            seed=args.seed,
-            method=args.method,
-            random_variables=not args.no_random,
-            out=out_dir,
-            resume=bool(args.resume),
-            prune=not args.no_prune,
-            progress=not args.quiet,
-            learning_rate=args.lr,
-            schedule=args.schedule,
-        )
-    except FitInterrupted as stop:
-        print(f"dirax: {stop}", file=out)
-        return EXIT_INTERRUPTED
+    # checked before the compile: a folder holding another run, a file, no write access
+    with rundir.claim(out_dir, "fit", force=args.force, resume=bool(args.resume)):
+        try:
+            result = fit(
+                program,
+                args.target,
+                size=optional_size(args.size),
+                restarts=args.restarts,
+                iters=args.iters,
+                seed=args.seed,
+                method=args.method,
+                random_variables=not args.no_random,
+                out=out_dir,
+                resume=bool(args.resume),
+                prune=not args.no_prune,
+                progress=not args.quiet,
+                learning_rate=args.lr,
+                schedule=args.schedule,
+            )
+        except FitInterrupted as stop:
+            print(f"dirax: {stop}", file=out)
+            return EXIT_INTERRUPTED
     print_fit(result, out)
     return 0
 
@@ -84,7 +87,8 @@ def add_parser(sub) -> None:
         description="Fit SHADER's parameters to a target image: multi-scale L2 loss, Adam, "
         "random restarts batched with jax.vmap, gradients by Aδ (default). Writes params.json, "
         "result.png, compare.png, convergence.png, history.csv and summary.json into --out; "
-        "Ctrl-C leaves a checkpoint that --resume continues.",
+        "Ctrl-C leaves a checkpoint that --resume continues. A folder that holds an earlier "
+        "run is refused (--resume continues a fit, --force replaces it).",
     )
     add_target_arguments(p, "out/SHADER", "iterations per restart")
     p.add_argument(
@@ -107,6 +111,7 @@ def add_parser(sub) -> None:
         help="learning-rate schedule (default constant; cosine decays to 1%% over --iters)",
     )
     p.add_argument("--resume", metavar="DIR", help="continue the fit checkpointed in DIR")
+    p.add_argument("--force", action="store_true", help=rundir.FORCE_HELP)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=cmd_fit)
 

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from dirax.cli.args import optional_size
 from dirax.errors import DiraxError
+from dirax.optimize import rundir
 
 SHADERS = ("rope",)  # the families fit-sequence can grow keyframe by keyframe
 
@@ -23,18 +24,19 @@ def cmd_fit_sequence(args, out) -> int:
             f"{', '.join(SHADERS)}, got {args.shader!r}"
         )
     out_dir = Path(args.out or f"out/{Path(args.targets).name or 'sequence'}")
-    result = fit_sequence(
-        args.targets,
-        out=out_dir,
-        size=optional_size(args.size),
-        restarts=args.restarts,
-        iters=args.iters,
-        seed=args.seed,
-        progress=not args.quiet,
-        first_segments=args.first_segments,
-        candidates=args.candidates,
-        depth_iters=args.depth_iters,
-    )
+    with rundir.claim(out_dir, "fit-sequence", force=args.force):
+        result = fit_sequence(
+            args.targets,
+            out=out_dir,
+            size=optional_size(args.size),
+            restarts=args.restarts,
+            iters=args.iters,
+            seed=args.seed,
+            progress=not args.quiet,
+            first_segments=args.first_segments,
+            candidates=args.candidates,
+            depth_iters=args.depth_iters,
+        )
     w, h = result.size
     print(f"{len(result.keyframes)} keyframes at {w}x{h} in {result.wall_seconds:.1f} s", file=out)
     for kf in result.keyframes:
@@ -105,6 +107,7 @@ def add_parser(sub) -> None:
     p.add_argument(
         "--depth-iters", type=int, help="iterations of the depth-only pass (default --iters)"
     )
+    p.add_argument("--force", action="store_true", help=rundir.FORCE_HELP)
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.set_defaults(run=cmd_fit_sequence)
 

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from dirax.cli.args import check_seed, is_scene, optional_size
 from dirax.errors import DiraxError
+from dirax.optimize import rundir
 from dirax.scenes import GEOMETRIES, PARALLAX
 
 
@@ -42,26 +43,24 @@ def cmd_smooth(args, out) -> int:
     budget = parse_budget(args.tune)
     _check_options(args)
     target = args.out or f"out/{args.shader.replace('/', '_')}_smooth"
-    folder = Path(target)
-    if folder.exists() and not folder.is_dir():
-        raise DiraxError(f"--out: {target!r} exists and is not a folder")
-    result = tune_smoothing(
-        args.shader,
-        budget=budget,
-        geometry=args.geometry,
-        parallax=args.parallax,
-        seed=args.seed,
-        population=args.population,
-        generations=args.generations,
-        dorn_only=args.dorn_only,
-        out=folder,
-        size=optional_size(args.size),
-        truth_samples=args.truth_samples,
-        image_spp=args.image_spp,
-        supersampling=tuple(n for n in SUPERSAMPLING_COUNTS if n <= args.max_ss),
-        mc_samples=_counts(args.mc_samples),
-        progress=not args.quiet,
-    )
+    with rundir.claim(Path(target), "smooth", force=args.force) as folder:
+        result = tune_smoothing(
+            args.shader,
+            budget=budget,
+            geometry=args.geometry,
+            parallax=args.parallax,
+            seed=args.seed,
+            population=args.population,
+            generations=args.generations,
+            dorn_only=args.dorn_only,
+            out=folder,
+            size=optional_size(args.size),
+            truth_samples=args.truth_samples,
+            image_spp=args.image_spp,
+            supersampling=tuple(n for n in SUPERSAMPLING_COUNTS if n <= args.max_ss),
+            mc_samples=_counts(args.mc_samples),
+            progress=not args.quiet,
+        )
     s = result.search
     print(
         f"{result.program.name}: {len(s.archive)} variants in {s.generations} generations "
@@ -122,6 +121,7 @@ def add_parser(sub) -> None:
     p.add_argument("--image-spp", type=int, default=1000, help="spp of the strip's ground truth")
     p.add_argument("--mc-samples", default="2,4,8,16,32", metavar="N,N", help="MC counts searched")
     p.add_argument("--max-ss", type=int, default=2048, help="largest supersampling n measured")
+    p.add_argument("--force", action="store_true", help=rundir.FORCE_HELP)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=cmd_smooth)
 

@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from dirax.errors import DiraxError, FitError
-from dirax.optimize import report
+from dirax.optimize import report, rundir
 from dirax.optimize.baselines import BASELINES, Variant, run_baseline, variants
 from dirax.optimize.baselines import write_outputs as write_baseline_outputs
 from dirax.optimize.fit import FitConfig, Objective, fit_model, initial_state, psnr_of_mse, run_loop
@@ -380,6 +380,7 @@ def markdown_table(result: CompareResult) -> str:
 def write_outputs(out_dir, result: CompareResult) -> dict[str, Path]:
     """table.md, convergence.png, compare.json and one folder per method into `out_dir`."""
     out = Path(out_dir)
+    rundir.before_write(out)  # a --force claim on `out`: the earlier run goes now
     out.mkdir(parents=True, exist_ok=True)
     files = {name: out / name for name in ("table.md", "convergence.png", "compare.json")}
     for name, run in result.runs.items():
@@ -389,9 +390,7 @@ def write_outputs(out_dir, result: CompareResult) -> dict[str, Path]:
         else:
             report.write_outputs(folder, run.result)
         files[name] = folder
-    tmp = files["table.md"].with_name("table.md.tmp")
-    tmp.write_text(markdown_table(result), encoding="utf-8")
-    tmp.replace(files["table.md"])  # atomic, as report's files
+    rundir.write_text(files["table.md"], markdown_table(result))  # atomic, as report's files
     runs = {
         f"{run.label} {run.variant}".strip() if run.name in ("fd", "spsa") else run.label: (
             run.times,

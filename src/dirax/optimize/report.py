@@ -1,30 +1,35 @@
 """What a fit writes: params.json, result.png, compare.png, convergence.png, history.csv and
-summary.json. The last step of `dirax fit`; every file is written atomically (a temporary
-file, then a rename), so an interrupted write never leaves half a file behind.
+summary.json. The last step of `dirax fit`; every file is written atomically through
+`rundir.atomic_write` (a temporary file, fsynced, then a rename; the temporary file removed
+when the write fails), so an interrupted write or a full disk never leaves half a file behind,
+and a failed write is an OutputError naming the file.
 """
 
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 
 from dirax.loader import REMOVED_KEY
-from dirax.optimize.images import save_png
-
-
-def _atomic_text(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
+from dirax.optimize import rundir
+from dirax.optimize.images import to_uint8
 
 
 def write_json(path, data) -> None:
-    _atomic_text(Path(path), json.dumps(data, indent=2, allow_nan=False) + "\n")
+    rundir.write_text(path, json.dumps(data, indent=2, allow_nan=False) + "\n")
+
+
+def save_png(path, image: np.ndarray) -> None:
+    """An (H, W), (H, W, 3) or (H, W, 4) array in [0, 1] as an 8-bit PNG, atomically."""
+    from PIL import Image
+
+    picture = Image.fromarray(to_uint8(image))
+    rundir.atomic_write(path, lambda handle: picture.save(handle, format="PNG"))
 
 
 def params_document(params: dict, removed=()) -> dict:
@@ -50,26 +55,24 @@ def write_history(path, history: dict) -> None:
     """One row per (iteration, running restart): time, stage, staged loss, full-resolution
     MSE of the clean render and of the noisy one the gradient saw (equal without random
     variables)."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w", newline="", encoding="utf-8") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(["iteration", "restart", "time_s", "stage", "loss", "mse", "noisy_mse"])
-        for row, it in enumerate(history["iteration"]):
-            running = history["running"][row]
-            for r in np.flatnonzero(running):
-                writer.writerow(
-                    [
-                        int(it),
-                        int(r),
-                        f"{history['time'][row][r]:.6g}",
-                        int(history["stage"][row]),
-                        f"{history['loss'][row][r]:.6g}",
-                        f"{history['mse'][row][r]:.6g}",
-                        f"{history['noisy_mse'][row][r]:.6g}",
-                    ]
-                )
-    os.replace(tmp, path)
+    handle = io.StringIO(newline="")
+    writer = csv.writer(handle)
+    writer.writerow(["iteration", "restart", "time_s", "stage", "loss", "mse", "noisy_mse"])
+    for row, it in enumerate(history["iteration"]):
+        running = history["running"][row]
+        for r in np.flatnonzero(running):
+            writer.writerow(
+                [
+                    int(it),
+                    int(r),
+                    f"{history['time'][row][r]:.6g}",
+                    int(history["stage"][row]),
+                    f"{history['loss'][row][r]:.6g}",
+                    f"{history['mse'][row][r]:.6g}",
+                    f"{history['noisy_mse'][row][r]:.6g}",
+                ]
+            )
+    rundir.write_text(path, handle.getvalue())
 
 
 def plot_convergence(path, runs: dict, threshold=None, title="") -> None:
@@ -110,15 +113,16 @@ def plot_convergence(path, runs: dict, threshold=None, title="") -> None:
     ax.legend(loc="upper right", fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    tmp = Path(path).with_name(Path(path).name + ".tmp.png")
-    fig.savefig(tmp)
-    plt.close(fig)
-    os.replace(tmp, path)
+    try:
+        rundir.atomic_write(path, lambda handle: fig.savefig(handle, format="png"))
+    finally:
+        plt.close(fig)
 
 
 def write_outputs(out_dir, result) -> dict[str, Path]:
     """Every output file of a FitResult into `out_dir`; returns name -> path."""
     out = Path(out_dir)
+    rundir.before_write(out)
     out.mkdir(parents=True, exist_ok=True)
     paths = {name: out / name for name in FILES}
     write_json(paths["params.json"], params_document(result.params, result.removed))

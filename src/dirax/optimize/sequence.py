@@ -39,7 +39,7 @@ import numpy as np
 
 from dirax.dsl.functions import vec2, vec3, vec4
 from dirax.errors import FitError
-from dirax.optimize import rope_init, rope_layout
+from dirax.optimize import rope_init, rope_layout, rundir
 from dirax.optimize.images import read_image, resize, save_png
 from dirax.optimize.report import compare_image, params_document, write_json
 from dirax.optimize.session import fit
@@ -469,6 +469,7 @@ def _pass_back(keyframes: list[Keyframe], size) -> None:
 def write_sequence(out_dir, result: SequenceResult) -> dict:
     """keyframe_XX/{params.json,result.png,compare.png}, strip.png and sequence.json."""
     out = Path(out_dir)
+    rundir.before_write(out)  # a --force claim on `out`: the earlier run goes now
     out.mkdir(parents=True, exist_ok=True)
     files = {}
     for kf in result.keyframes:

@@ -299,7 +299,7 @@ def _fit_config(options: FitOptions, size: tuple[int, int]) -> FitConfig:
 def _start_state(objective: Objective, options: FitOptions, fingerprint: dict) -> FitState:
     """The checkpoint's state when resuming, else the restarts' initial draws (or `init`)."""
     if options.resume:
-        return checkpoint.load(options.out, fingerprint)
+        return checkpoint.load(options.out, fingerprint, objective)  # checked whole, up front
     config = objective.config
     rng = np.random.default_rng(config.seed)
     if options.init is None:

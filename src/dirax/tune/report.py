@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dirax.optimize import rundir
 from dirax.tune import truth as T
 from dirax.tune.variants import RULES, save_variant, shares
 
@@ -69,6 +70,7 @@ def _search_json(search, config) -> dict | None:
 
 def write_reports(result, evaluator, out: Path, image_spp: int = T.IMAGE_SPP) -> dict:
     """Write every report of a tuning run under `out`; returns name -> path."""
+    rundir.before_write(out)  # a --force claim on `out`: the earlier run goes now
     files: dict[str, Path] = {}
     meta = {"scene": result.scene, "sigma": result.sigma, "size": list(result.size)}
     names = []

@@ -1,0 +1,362 @@
+"""Run folders: the --out folder of a fit, compare, fit-sequence or smooth --tune run, claimed
+before the work starts and written atomically, so that no run overwrites another by accident.
+
+Sits in the applications layer (`dirax.optimize`), below the commands of `dirax.cli` that take
+--out (each wraps its run in `claim`) and beside the writers of run files (`checkpoint`,
+`report`, `compare`, `sequence`, `dirax.tune.report`), which call `before_write` before their
+first file and write through `atomic_write`. A later command that writes a run folder adds a
+`RunKind` to `RUN_KINDS` and does the same.
+
+What `claim(folder, command, force=, resume=)` checks before any work (each a `OutputError`
+naming the path, so the CLI prints `dirax: error: ...` and exits 2):
+
+- the path is a folder or can be made one (not a file, not under a file);
+- the folder is writable: a probe file is written (and fsynced) and removed, so a read-only
+  folder or a full disk is reported before minutes of compiling, not after the loop;
+- without `resume`, the folder holds no earlier run: no top-level file or folder that some
+  `RunKind` writes (a fit's checkpoint alone counts). It refuses, naming `--resume` (where a
+  checkpoint can be continued) and `--force`, or asks for another folder.
+
+How `--force` replaces an earlier run without losing it to a Ctrl-C or a crash: nothing moves
+when the run starts. The folder is registered as pending, and the first write of the new run
+(`before_write`, from the writers above) moves the old run's entries into a hidden sibling
+`DIR/.dirax-replaced-*` (one rename each, same file system) and deletes it, then writes. So:
+
+- the new run ends before writing anything (an error, Ctrl-C while compiling, kill -9): the
+  old files were never touched;
+- the new run writes (its first checkpoint, or its outputs): only then are the old files gone,
+  and no file of the two runs is mixed with the other's;
+- a crash while the old entries are being moved aside leaves them in `.dirax-replaced-*`,
+  which itself counts as a run entry: the next run refuses without --force again.
+
+Entries no run writes (the user's own files) are never moved, and `cache/` of a smooth run (a
+ground-truth cache keyed by content) is kept. A folder the claim created is removed again
+when the run wrote nothing into it.
+
+Every write is atomic: `atomic_write` writes `NAME.tmp`, fsyncs it and renames it over NAME;
+on any failure (ENOSPC, EACCES, Ctrl-C) the temporary file is removed and NAME is unchanged.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import fnmatch
+import os
+import shutil
+import threading
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import BinaryIO
+
+from dirax.errors import OutputError
+
+FORCE_HELP = (
+    "replace the earlier run in --out (its files go only once this run writes its first; "
+    "without --force such a folder is refused)"
+)
+TMP_SUFFIX = ".tmp"
+ASIDE_PREFIX = ".dirax-replaced-"  # the old run's entries, on their way out (see above)
+PROBE_PREFIX = ".dirax-probe-"
+PROBE_BYTES = 64 * 1024  # enough that a full disk cannot hide it in a partly filled block
+
+
+@dataclass(frozen=True)
+class RunKind:
+    """What one command writes at the top of its run folder: `records` are the files that
+    tell its runs apart (the first found names the kind), `entries` every name or glob
+    pattern it writes (folders included)."""
+
+    command: str
+    what: str  # "a fit", for messages
+    records: tuple[str, ...]
+    entries: tuple[str, ...]
+    resumable: str | None = None  # the file `--resume` continues from, if any
+
+
+FIT_FILES = (
+    "params.json",
+    "result.png",
+    "compare.png",
+    "convergence.png",
+    "history.csv",
+    "summary.json",
+)
+# the method folders of `dirax compare` (`optimize.compare.METHODS`; a test keeps them equal)
+COMPARE_METHODS = ("ours", "o-wo", "fd", "spsa", "ad", "cma-es", "nelder-mead", "powell")
+
+RUN_KINDS = (
+    RunKind(
+        "compare",
+        "a compare run",
+        ("compare.json", "table.md"),
+        ("compare.json", "table.md", "convergence.png", *COMPARE_METHODS),
+    ),
+    RunKind(
+        "fit-sequence",
+        "a fit-sequence run",
+        ("sequence.json", "keyframe_[0-9]*"),
+        ("sequence.json", "strip.png", "keyframe_[0-9]*"),
+    ),
+    RunKind(
+        "smooth",
+        "a smooth --tune run",
+        ("front.json", "variant_[0-9]*.json"),
+        ("front.json", "rules.md", "pareto.png", "strip.png", "variant_[0-9]*.json"),
+    ),
+    RunKind(
+        "fit",
+        "a fit",
+        ("checkpoint.npz", "summary.json", "params.json"),
+        ("checkpoint.npz", *FIT_FILES),
+        resumable="checkpoint.npz",
+    ),
+)
+
+
+def _matches(name: str, patterns) -> bool:
+    return any(
+        fnmatch.fnmatchcase(name, p) or fnmatch.fnmatchcase(name, p + ".tmp*") for p in patterns
+    )
+
+
+def run_entries(folder) -> list[Path]:
+    """The top-level files and folders of `folder` that some run wrote (sorted by name)."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        return []
+    patterns = [p for kind in RUN_KINDS for p in kind.entries]
+    return sorted(
+        (
+            entry
+            for entry in folder.iterdir()
+            if entry.name.startswith(ASIDE_PREFIX) or _matches(entry.name, patterns)
+        ),
+        key=lambda entry: entry.name,
+    )
+
+
+def run_kind(folder) -> RunKind | None:
+    """The kind of run `folder` holds (by its record files), None when it holds none."""
+    names = [entry.name for entry in run_entries(folder)]
+    for kind in RUN_KINDS:
+        if any(fnmatch.fnmatchcase(name, p) for p in kind.records for name in names):
+            return kind
+    return None
+
+
+def _listing(entries: list[Path], shown: int = 4) -> str:
+    names = [e.name + ("/" if e.is_dir() else "") for e in entries]
+    more = f" and {len(names) - shown} more" if len(names) > shown else ""
+    return ", ".join(names[:shown]) + more
+
+
+def refusal(folder: Path, command: str, entries: list[Path]) -> str:
+    """Why `command` does not write into `folder`, and the three ways on."""
+    kind = run_kind(folder)
+    what = kind.what if kind else "files of an earlier run"
+    ways = []
+    resumable = kind.resumable if kind is not None and kind.command == command else None
+    if resumable and (folder / resumable).is_file():
+        ways.append(f"continue it with --resume {folder}")
+    ways.append("replace it with --force (its files go once the new run writes its first)")
+    ways.append("give another --out folder")
+    return (
+        f"--out {folder} already holds {what} ({_listing(entries)}); dirax {command} does not "
+        f"overwrite it: {', '.join(ways[:-1])}, or {ways[-1]}"
+    )
+
+
+# --- claiming a folder ------------------------------------------------------------------------
+
+_PENDING: dict[Path, str] = {}  # resolved folder -> the command whose --force replaces it
+_LOCK = threading.Lock()
+
+
+@contextmanager
+def claim(folder, command: str, *, force: bool = False, resume: bool = False) -> Iterator[Path]:
+    """Check `folder` for a run of `command` (see the module docstring) and hold it while the
+    run goes on: a `with` block around the whole run. Yields the folder as a Path."""
+    folder = Path(folder)
+    if force and resume:
+        raise OutputError(
+            f"--force replaces the run in {folder} and --resume continues it; give one of them"
+        )
+    created = _check_folder(folder, create=not resume, flag="--resume" if resume else "--out")
+    key = folder.resolve()
+    try:
+        check_writable(folder)
+        entries = [] if resume else run_entries(folder)
+        if entries and not force:
+            raise OutputError(refusal(folder, command, entries))
+        if entries:
+            with _LOCK:
+                _PENDING[key] = command
+        yield folder
+    finally:
+        with _LOCK:
+            _PENDING.pop(key, None)
+        _remove_if_empty(created)
+
+
+def _check_folder(folder: Path, *, create: bool, flag: str) -> list[Path]:
+    """Refuse a path that cannot be a folder; make it (and missing parents) when `create`.
+    Returns the folders made, outermost first."""
+    if folder.exists() and not folder.is_dir():
+        raise OutputError(f"{flag} {folder}: it is a file, not a folder; give a folder path")
+    if folder.is_dir():
+        return []
+    if not create:
+        raise OutputError(
+            f"{flag} {folder}: there is no such folder; start a new run with --out {folder}"
+        )
+    missing = [p for p in (folder, *folder.parents) if not p.exists()][::-1]
+    for path in missing:
+        try:
+            path.mkdir()
+        except OSError as error:
+            _remove_if_empty(missing[: missing.index(path)])
+            blocker = next((p for p in path.parents if p.exists()), path)
+            detail = "a file is in the way" if not blocker.is_dir() else _reason(error)
+            raise OutputError(
+                f"{flag} {folder}: cannot make the folder {path} ({detail} at {blocker}); "
+                "give another folder"
+            ) from None
+    return missing
+
+
+def _remove_if_empty(created: list[Path]) -> None:
+    for path in reversed(created):
+        try:
+            path.rmdir()
+        except OSError:
+            return  # something was written there (or it went): keep it and its parents
+
+
+def check_writable(folder) -> None:
+    """Write a probe file of PROBE_BYTES into `folder` (fsynced) and remove it; an
+    OutputError naming the folder when it cannot (read-only, full disk, no permission)."""
+    folder = Path(folder)
+    probe = folder / f"{PROBE_PREFIX}{os.getpid()}"
+    try:
+        with _open_tmp(probe) as handle:
+            handle.write(bytes(PROBE_BYTES))
+            handle.flush()
+            os.fsync(handle.fileno())
+    except OSError as error:
+        raise OutputError(
+            f"cannot write into {folder}: {_reason(error)}; nothing was started. {_remedy(error)}"
+        ) from None
+    finally:
+        _discard(probe)
+
+
+def before_write(path) -> None:
+    """Called by every writer of run files before it writes into (or under) `path`: when a
+    --force claim on that folder is pending, the old run's entries go now (see above)."""
+    target = Path(path).resolve()
+    with _LOCK:
+        folder = next((p for p in (target, *target.parents) if p in _PENDING), None)
+        if folder is None:
+            return
+        _PENDING.pop(folder)
+        _move_aside_and_delete(folder)
+
+
+def _move_aside_and_delete(folder: Path) -> None:
+    entries = run_entries(folder)
+    if not entries:
+        return
+    aside = folder / f"{ASIDE_PREFIX}{os.getpid()}"
+    try:
+        aside.mkdir(exist_ok=True)
+        for entry in entries:
+            if entry != aside:
+                os.replace(entry, aside / entry.name)
+        shutil.rmtree(aside)
+    except OSError as error:
+        raise OutputError(
+            f"cannot replace the earlier run in {folder} ({_reason(error)}); what is left of it "
+            f"is in {aside}"
+        ) from None
+
+
+# --- atomic writes ----------------------------------------------------------------------------
+
+
+def _open_tmp(path: Path) -> BinaryIO:
+    """Open a new temporary file for writing (the one place writes start: tests replace it)."""
+    return open(path, "wb")  # noqa: SIM115 (closed by the caller's with block)
+
+
+def _discard(path: Path) -> None:
+    with contextlib.suppress(OSError):  # the message about the failed write matters more
+        path.unlink(missing_ok=True)
+
+
+def atomic_write(path, write: Callable[[BinaryIO], object], note: str = "") -> Path:
+    """Write `path` through `write(handle)` on a temporary file, fsynced, then renamed over
+    `path`. On failure the temporary file is removed, `path` is as it was and an OSError
+    becomes an OutputError naming it (`note` is added to its message)."""
+    path = Path(path)
+    before_write(path.parent)
+    tmp = path.with_name(path.name + TMP_SUFFIX)
+    try:
+        with _open_tmp(tmp) as handle:
+            write(handle)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException as error:
+        _discard(tmp)
+        if isinstance(error, OSError):
+            raise OutputError(
+                f"cannot write {path}: {_reason(error)}; no partial file was left{note}. "
+                f"{_remedy(error)}"
+            ) from None
+        raise
+    return path
+
+
+def write_bytes(path, data: bytes, note: str = "") -> Path:
+    return atomic_write(path, lambda handle: handle.write(data), note)
+
+
+def write_text(path, text: str, note: str = "") -> Path:
+    return write_bytes(path, text.encode("utf-8"), note)
+
+
+def _reason(error: OSError) -> str:
+    if error.errno == errno.ENOSPC:
+        return "the disk is full (no space left on device)"
+    if error.errno == errno.EROFS:
+        return "the file system is read-only"
+    if error.errno in (errno.EACCES, errno.EPERM):
+        return "permission denied"
+    return error.strerror or str(error)
+
+
+def _remedy(error: OSError) -> str:
+    if error.errno == errno.ENOSPC:
+        return "Free some space, or give an --out folder on another disk, and run again"
+    return "Give an --out folder you can write to, and run again"
+
+
+__all__ = [
+    "ASIDE_PREFIX",
+    "COMPARE_METHODS",
+    "FIT_FILES",
+    "RUN_KINDS",
+    "RunKind",
+    "atomic_write",
+    "before_write",
+    "check_writable",
+    "claim",
+    "refusal",
+    "run_entries",
+    "run_kind",
+    "write_bytes",
+    "write_text",
+]

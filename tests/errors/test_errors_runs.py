@@ -1,0 +1,178 @@
+"""A run never overwrites another (issue 14 item 1): `fit`, `compare`, `fit-sequence` and
+`smooth` refuse an --out folder that holds an earlier run (exit 2, naming --resume where it
+applies, --force and another folder); with --force the old files go only once the new run
+writes, and a run that ends before writing leaves them as they were. One real fit (a few
+iterations at 8x8); everything else is refused or stopped before the compile."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import dirax.optimize.session as session
+from dirax.cli.main import main
+from dirax.errors import OutputError
+from dirax.optimize import compare, rundir
+from dirax.optimize.images import save_png
+
+FIT = ["--size", "8x8", "--restarts", "1", "--iters", "3", "--quiet"]
+
+
+@pytest.fixture(scope="module")
+def target(tmp_path_factory):
+    path = tmp_path_factory.mktemp("target") / "t.png"
+    save_png(path, np.random.default_rng(0).random((8, 8, 3)))
+    return path
+
+
+# what each command leaves behind (the names are what matters: contents are placeholders)
+EARLIER = {
+    "fit": {"checkpoint.npz": b"PK fake", "params.json": b'{"r": 3}', "summary.json": b"{}"},
+    "interrupted fit": {"checkpoint.npz": b"PK only a checkpoint"},
+    "compare": {"compare.json": b"{}", "table.md": b"| Ours |", "ours/params.json": b"{}"},
+    "fit-sequence": {"sequence.json": b"{}", "strip.png": b"png", "keyframe_00/params.json": b""},
+    "smooth": {"front.json": b"{}", "variant_00.json": b"{}", "cache/truth_x.npy": b"x"},
+}
+
+
+def make_run(folder, kind):
+    for name, data in EARLIER[kind].items():
+        path = folder / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(data)
+    (folder / "notes.txt").write_bytes(b"the user's own file")
+    return snapshot(folder)
+
+
+def snapshot(folder) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+
+
+def command(name, target, folder):
+    if name == "fit":
+        return ["fit", "circle", "--target", str(target), *FIT, "--out", str(folder)]
+    if name == "compare":
+        return ["compare", "circle", "--target", str(target), *FIT, "--out", str(folder)]
+    if name == "fit-sequence":
+        return ["fit-sequence", "rope", "--targets", str(target.parent), "--out", str(folder)]
+    return ["smooth", "circle", "--tune", "1s", "--quiet", "--out", str(folder)]
+
+
+def refused(capsys, argv) -> str:
+    code = main(argv)
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.startswith("dirax: error: ") and "Traceback" not in err
+    return err
+
+
+@pytest.mark.parametrize("earlier", sorted(EARLIER))
+@pytest.mark.parametrize("name", ["fit", "compare", "fit-sequence", "smooth"])
+def test_a_folder_holding_a_run_is_refused_and_kept(capsys, tmp_path, target, name, earlier):
+    folder = tmp_path / "run"
+    before = make_run(folder, earlier)
+    err = refused(capsys, command(name, target, folder))
+    assert f"--out {folder} already holds" in err and f"dirax {name} does not overwrite" in err
+    assert "--force" in err and "another --out folder" in err
+    resumable = name == "fit" and "checkpoint.npz" in EARLIER[earlier]
+    assert (f"--resume {folder}" in err) == resumable
+    assert snapshot(folder) == before
+
+
+def test_the_refusal_says_what_the_folder_holds(capsys, tmp_path, target):
+    folder = tmp_path / "run"
+    make_run(folder, "compare")
+    err = refused(capsys, command("fit", target, folder))
+    assert "a compare run (compare.json, ours/, table.md)" in err
+
+
+def test_user_files_alone_are_no_run(tmp_path):
+    (tmp_path / "notes.txt").write_text("mine")
+    (tmp_path / "cache").mkdir()  # a smooth run's ground-truth cache is no result to lose
+    assert rundir.run_entries(tmp_path) == []
+    with rundir.claim(tmp_path, "fit") as folder:
+        assert folder == tmp_path
+
+
+def test_force_and_resume_together_are_refused(capsys, tmp_path, target):
+    folder = tmp_path / "run"
+    make_run(folder, "fit")
+    argv = ["fit", "circle", "--target", str(target), *FIT, "--resume", str(folder), "--force"]
+    assert "give one of them" in refused(capsys, argv)
+
+
+def test_force_keeps_the_old_run_until_the_first_write(tmp_path):
+    before = make_run(tmp_path, "compare")
+    with rundir.claim(tmp_path, "fit", force=True):
+        assert snapshot(tmp_path) == before  # the work runs: nothing moved yet
+        rundir.write_text(tmp_path / "params.json", "{}")  # the new run's first file
+        left = snapshot(tmp_path)
+    assert left == {"notes.txt": b"the user's own file", "params.json": b"{}"}
+    assert not list(tmp_path.glob(rundir.ASIDE_PREFIX + "*"))
+
+
+@pytest.mark.parametrize("stop", [KeyboardInterrupt, OutputError])
+def test_force_then_a_stop_before_writing_loses_nothing(tmp_path, stop):
+    before = make_run(tmp_path, "fit")
+    with pytest.raises(stop), rundir.claim(tmp_path, "fit", force=True):
+        raise stop
+    rundir.before_write(tmp_path)  # the claim is over: a later write replaces nothing
+    assert snapshot(tmp_path) == before
+
+
+def test_force_with_ctrl_c_while_compiling_keeps_the_old_fit(tmp_path, target, monkeypatch):
+    folder = tmp_path / "run"
+    before = make_run(folder, "fit")
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt  # Ctrl-C while XLA compiles the step
+
+    monkeypatch.setattr(session, "compile_step", interrupted)
+    try:
+        code = main([*command("fit", target, folder), "--force"])
+    except KeyboardInterrupt:
+        code = 130
+    assert code == 130
+    assert snapshot(folder) == before
+
+
+def test_force_with_a_bad_target_keeps_the_old_run(capsys, tmp_path):
+    folder = tmp_path / "run"
+    before = make_run(folder, "compare")
+    (tmp_path / "bad.png").write_text("not an image")
+    argv = ["fit", "circle", "--target", str(tmp_path / "bad.png"), *FIT, "--out", str(folder)]
+    assert "not an image" in refused(capsys, [*argv, "--force"])
+    assert snapshot(folder) == before
+
+
+def test_a_failed_run_leaves_no_empty_folder(capsys, tmp_path):
+    (tmp_path / "bad.png").write_text("not an image")
+    folder = tmp_path / "new" / "run"
+    argv = ["fit", "circle", "--target", str(tmp_path / "bad.png"), *FIT, "--out", str(folder)]
+    refused(capsys, argv)
+    assert not (tmp_path / "new").exists()
+
+
+def test_force_replaces_another_run_with_a_fit(capsys, tmp_path, target):
+    folder = tmp_path / "run"
+    make_run(folder, "compare")
+    assert main([*command("fit", target, folder), "--force"]) == 0
+    left = sorted(snapshot(folder))
+    assert left == sorted(["checkpoint.npz", *rundir.FIT_FILES, "notes.txt"])
+    assert json.loads((folder / "params.json").read_text()).keys() >= {"cx", "cy", "r"}
+    # and now the folder holds a fit: a second fresh fit is refused, naming --resume
+    assert f"--resume {folder}" in refused(capsys, command("fit", target, folder))
+
+
+def test_a_crash_while_moving_aside_is_still_a_run(capsys, tmp_path, target):
+    aside = tmp_path / f"{rundir.ASIDE_PREFIX}123"
+    aside.mkdir()
+    (aside / "params.json").write_text("{}")
+    assert rundir.run_entries(tmp_path) == [aside]
+    assert "--force" in refused(capsys, command("fit", target, tmp_path))
+
+
+def test_the_compare_method_folders_are_known():
+    assert set(rundir.COMPARE_METHODS) == set(compare.METHODS)
