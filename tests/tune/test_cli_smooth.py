@@ -28,6 +28,7 @@ def tuned(tmp_path_factory):
     code = main(
         [
             "smooth",
+            "--force",  # that earlier run is replaced (without --force its folder is refused)
             f"{src}:tiny",
             "--tune",
             "20s",
