@@ -6,7 +6,9 @@ iterations at 8x8); everything else is refused or stopped before the compile."""
 
 from __future__ import annotations
 
+import errno
 import json
+import os
 
 import numpy as np
 import pytest
@@ -113,6 +115,23 @@ def test_force_keeps_the_old_run_until_the_first_write(tmp_path):
     assert not list(tmp_path.glob(rundir.ASIDE_PREFIX + "*"))
 
 
+def test_force_then_a_failed_first_write_puts_the_old_run_back(tmp_path, monkeypatch):
+    before = make_run(tmp_path, "fit-sequence")
+
+    def full_disk(path):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    with rundir.claim(tmp_path, "fit-sequence", force=True):
+        monkeypatch.setattr(rundir, "_open_tmp", full_disk)
+        rundir.before_write(tmp_path)  # a writer starts: the old run is moved aside
+        (tmp_path / "keyframe_00").mkdir()  # and makes its first folder
+        with pytest.raises(OutputError, match="the disk is full"):
+            rundir.write_text(tmp_path / "keyframe_00" / "params.json", "{}")
+        assert snapshot(tmp_path) == before  # back at once, not only when the claim ends
+    assert snapshot(tmp_path) == before
+    assert not list(tmp_path.glob(rundir.ASIDE_PREFIX + "*"))
+
+
 @pytest.mark.parametrize("stop", [KeyboardInterrupt, OutputError])
 def test_force_then_a_stop_before_writing_loses_nothing(tmp_path, stop):
     before = make_run(tmp_path, "fit")
@@ -171,7 +190,8 @@ def test_a_crash_while_moving_aside_is_still_a_run(capsys, tmp_path, target):
     aside.mkdir()
     (aside / "params.json").write_text("{}")
     assert rundir.run_entries(tmp_path) == [aside]
-    assert "--force" in refused(capsys, command("fit", target, tmp_path))
+    err = refused(capsys, command("fit", target, tmp_path))
+    assert "--force" in err and f"{aside.name} holds an earlier run" in err
 
 
 def test_the_compare_method_folders_are_known():

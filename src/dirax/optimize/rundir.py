@@ -18,16 +18,19 @@ naming the path, so the CLI prints `dirax: error: ...` and exits 2):
   checkpoint can be continued) and `--force`, or asks for another folder.
 
 How `--force` replaces an earlier run without losing it to a Ctrl-C or a crash: nothing moves
-when the run starts. The folder is registered as pending, and the first write of the new run
-(`before_write`, from the writers above) moves the old run's entries into a hidden sibling
-`DIR/.dirax-replaced-*` (one rename each, same file system) and deletes it, then writes. So:
+when the run starts. The folder is registered as pending; the first write of the new run
+(`before_write`, from the writers above) moves the old run's entries into the hidden folder
+`DIR/.dirax-replaced-PID` (one rename each, same file system), and once that first file is
+complete (`atomic_write`) the hidden folder is deleted. So:
 
 - the new run ends before writing anything (an error, Ctrl-C while compiling, kill -9): the
   old files were never touched;
-- the new run writes (its first checkpoint, or its outputs): only then are the old files gone,
-  and no file of the two runs is mixed with the other's;
-- a crash while the old entries are being moved aside leaves them in `.dirax-replaced-*`,
-  which itself counts as a run entry: the next run refuses without --force again.
+- its first write fails (a full disk): the old entries are put back, the replacement pending;
+- its first file is complete (the first checkpoint of a fit, or the outputs): only then are
+  the old files gone, and no file of the two runs is mixed with the other's;
+- a crash between the move and that first file leaves the old run in `.dirax-replaced-PID`,
+  which itself counts as a run entry: the next run refuses without --force again, and the
+  old files are there to move back by hand.
 
 Entries no run writes (the user's own files) are never moved, and `cache/` of a smooth run (a
 ground-truth cache keyed by content) is kept. A folder the claim created is removed again
@@ -163,15 +166,22 @@ def refusal(folder: Path, command: str, entries: list[Path]) -> str:
         ways.append(f"continue it with --resume {folder}")
     ways.append("replace it with --force (its files go once the new run writes its first)")
     ways.append("give another --out folder")
+    asides = [e.name for e in entries if e.name.startswith(ASIDE_PREFIX)]
+    stopped = (
+        f" ({asides[0]} holds an earlier run that a --force run stopped replacing)"
+        if asides
+        else ""
+    )
     return (
-        f"--out {folder} already holds {what} ({_listing(entries)}); dirax {command} does not "
-        f"overwrite it: {', '.join(ways[:-1])}, or {ways[-1]}"
+        f"--out {folder} already holds {what} ({_listing(entries)}){stopped}; dirax {command} "
+        f"does not overwrite it: {', '.join(ways[:-1])}, or {ways[-1]}"
     )
 
 
 # --- claiming a folder ------------------------------------------------------------------------
 
 _PENDING: dict[Path, str] = {}  # resolved folder -> the command whose --force replaces it
+_ASIDE: dict[Path, Path] = {}  # resolved folder -> where its old run waits for the first write
 _LOCK = threading.Lock()
 
 
@@ -196,9 +206,22 @@ def claim(folder, command: str, *, force: bool = False, resume: bool = False) ->
                 _PENDING[key] = command
         yield folder
     finally:
-        with _LOCK:
-            _PENDING.pop(key, None)
+        _release(key)
         _remove_if_empty(created)
+
+
+def _release(folder: Path) -> None:
+    """The end of a claim: a replacement that never started is dropped (the old run stays);
+    one whose first write did not complete is settled by what is in the folder now."""
+    with _LOCK:
+        _PENDING.pop(folder, None)
+        aside = _ASIDE.pop(folder, None)
+        if aside is None:
+            return
+        if [e for e in run_entries(folder) if e != aside]:
+            shutil.rmtree(aside, ignore_errors=True)  # the new run wrote: it replaced the old
+        else:
+            _restore(folder, aside)
 
 
 def _check_folder(folder: Path, *, create: bool, flag: str) -> list[Path]:
@@ -255,32 +278,58 @@ def check_writable(folder) -> None:
 
 def before_write(path) -> None:
     """Called by every writer of run files before it writes into (or under) `path`: when a
-    --force claim on that folder is pending, the old run's entries go now (see above)."""
+    --force claim on that folder is pending, the old run's entries are moved aside now (and
+    deleted once a file of the new run is complete, `_after_write`)."""
     target = Path(path).resolve()
     with _LOCK:
-        folder = next((p for p in (target, *target.parents) if p in _PENDING), None)
+        folder = _claimed(target, _PENDING)
         if folder is None:
             return
         _PENDING.pop(folder)
-        _move_aside_and_delete(folder)
+        _ASIDE[folder] = _move_aside(folder)
 
 
-def _move_aside_and_delete(folder: Path) -> None:
-    entries = run_entries(folder)
-    if not entries:
-        return
+def _claimed(target: Path, table: dict) -> Path | None:
+    return next((p for p in (target, *target.parents) if p in table), None)
+
+
+def _after_write(path: Path, done: bool) -> None:
+    """A file under a folder whose old run is aside was written (`done`) or failed to be:
+    the old run is deleted, or put back and the replacement pending again."""
+    with _LOCK:
+        folder = _claimed(path.resolve(), _ASIDE)
+        if folder is None:
+            return
+        aside = _ASIDE.pop(folder)
+        if done:
+            shutil.rmtree(aside, ignore_errors=True)
+        else:
+            _restore(folder, aside)
+            _PENDING[folder] = "again"
+
+
+def _move_aside(folder: Path) -> Path:
     aside = folder / f"{ASIDE_PREFIX}{os.getpid()}"
     try:
         aside.mkdir(exist_ok=True)
-        for entry in entries:
+        for entry in run_entries(folder):
             if entry != aside:
                 os.replace(entry, aside / entry.name)
-        shutil.rmtree(aside)
     except OSError as error:
         raise OutputError(
-            f"cannot replace the earlier run in {folder} ({_reason(error)}); what is left of it "
-            f"is in {aside}"
+            f"cannot move the earlier run in {folder} aside ({_reason(error)}); its files are "
+            f"in {folder} and {aside}"
         ) from None
+    return aside
+
+
+def _restore(folder: Path, aside: Path) -> None:
+    """Put the old run's entries back (where the new run left no entry of the same name)."""
+    for entry in aside.iterdir():
+        with contextlib.suppress(OSError):  # an empty folder of the new run is replaced
+            os.replace(entry, folder / entry.name)
+    with contextlib.suppress(OSError):
+        aside.rmdir()  # left (a run entry itself) when something could not go back
 
 
 # --- atomic writes ----------------------------------------------------------------------------
@@ -311,12 +360,14 @@ def atomic_write(path, write: Callable[[BinaryIO], object], note: str = "") -> P
         os.replace(tmp, path)
     except BaseException as error:
         _discard(tmp)
+        _after_write(path, done=False)
         if isinstance(error, OSError):
             raise OutputError(
                 f"cannot write {path}: {_reason(error)}; no partial file was left{note}. "
                 f"{_remedy(error)}"
             ) from None
         raise
+    _after_write(path, done=True)
     return path
 
 
