@@ -67,6 +67,7 @@ if TYPE_CHECKING:
         UnsupportedOpError,
     )
     from dirax.export import export_glsl, export_glsl_animation
+    from dirax.learn.features import TracedProgram, trace
     from dirax.optimize import metrics
     from dirax.optimize.session import FitInterrupted, FitResult, fit
     from dirax.program import Program, program
@@ -127,6 +128,7 @@ _SOURCES: dict[str, tuple[str, ...]] = {
         "UnsupportedOpError",
     ),
     "dirax.export": ("export_glsl", "export_glsl_animation"),
+    "dirax.learn.features": ("TracedProgram", "trace"),
     "dirax.optimize": ("metrics",),
     "dirax.optimize.session": ("FitInterrupted", "FitResult", "fit"),
     "dirax.program": ("Program", "program"),
@@ -201,6 +203,7 @@ __all__ = [
     "RaymarchingLoop",
     "SceneError",
     "TraceError",
+    "TracedProgram",
     "TuneError",
     "TuneResult",
     "UnsupportedOpError",
@@ -247,6 +250,7 @@ __all__ = [
     "sqrt",
     "step",
     "tan",
+    "trace",
     "tune_smoothing",
     "vec2",
     "vec3",
