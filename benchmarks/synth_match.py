@@ -38,18 +38,27 @@ def main() -> None:
         target = synth.render(samples=samples, params=truth)
         for method in args.methods.split(","):
             start = time.perf_counter()
-            result = fit(synth, target, restarts=args.restarts, iters=args.iters, seed=k,
-                         method=method, progress=False)
+            result = fit(
+                synth,
+                target,
+                restarts=args.restarts,
+                iters=args.iters,
+                seed=k,
+                method=method,
+                progress=False,
+            )
             f_true = 2 ** float(np.asarray(truth["carrier_log2hz"]).reshape(-1)[0])
             f_found = 2 ** float(np.asarray(result.params["carrier_log2hz"]).reshape(-1)[0])
             octaves = math.log2(f_found / f_true)
             row = {
-                "target": k, "method": method,
+                "target": k,
+                "method": method,
                 "l2_2048": float(result.restart_terms[result.best_restart, 0, -1]),
                 "loss": result.loss,
                 "carrier_true": dx.audio.waveforms(truth)["carrier"],
                 "carrier_found": dx.audio.waveforms(result.params)["carrier"],
-                "f_true": f_true, "f_found": f_found,
+                "f_true": f_true,
+                "f_found": f_found,
                 "pitch_within_1pct": abs(f_found / f_true - 1) < 0.01,
                 "octave_error": abs(abs(octaves) - round(abs(octaves))) < 0.03
                 and round(abs(octaves)) >= 1,
