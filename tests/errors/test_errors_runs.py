@@ -40,7 +40,7 @@ EARLIER = {
 
 
 def make_run(folder, kind):
-    for name, data in EARLIER[kind].items():
+    for name, data in (SYNTH_RUN if kind == "synth-fit" else EARLIER[kind]).items():
         path = folder / name
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_bytes(data)
@@ -196,3 +196,112 @@ def test_a_crash_while_moving_aside_is_still_a_run(capsys, tmp_path, target):
 
 def test_the_compare_method_folders_are_known():
     assert set(rundir.COMPARE_METHODS) == set(compare.METHODS)
+
+
+# --- dirax synth-fit: the same run folders (the toy synth of tests/audio/toy.py) --------------
+
+# what a synth-fit leaves behind (kept out of EARLIER: the image commands' tests iterate it)
+SYNTH_RUN = {
+    "best.wav": b"RIFF fake",
+    "best_2.wav": b"RIFF fake",
+    "spectrograms.png": b"png",
+    "params.json": b"{}",
+    "summary.json": b"{}",
+    "checkpoint.npz": b"PK fake",
+}
+
+
+@pytest.fixture(scope="module")
+def sound(tmp_path_factory):
+    import soundfile
+
+    from tests.audio import toy
+
+    path = tmp_path_factory.mktemp("sound") / "t.wav"
+    soundfile.write(str(path), toy.target(2400), toy.RATE, subtype="PCM_16")
+    return path
+
+
+def synth_fit(sound, folder, *extra):
+    from tests.audio import toy
+
+    toy_file = toy.__file__
+    return [
+        "synth-fit",
+        f"{toy_file}:square_tone",
+        "--target",
+        str(sound),
+        "--restarts",
+        "2",
+        "--iters",
+        "3",
+        "--quiet",
+        "--out",
+        str(folder),
+        *extra,
+    ]
+
+
+@pytest.fixture
+def no_fit(monkeypatch):
+    """The synth fit replaced by a failing stub: a refusal must come before any compile."""
+    import dirax.audio.matching as matching
+
+    def never(*args, **kwargs):
+        raise AssertionError("the fit started")
+
+    monkeypatch.setattr(matching, "fit", never)
+
+
+@pytest.mark.parametrize("earlier", ["fit", "interrupted fit", "compare", "synth-fit"])
+def test_synth_fit_refuses_a_folder_holding_a_run(capsys, tmp_path, sound, no_fit, earlier):
+    folder = tmp_path / "run"
+    before = make_run(folder, earlier)
+    err = refused(capsys, synth_fit(sound, folder))
+    assert f"--out {folder} already holds" in err and "dirax synth-fit does not overwrite" in err
+    assert "--force" in err and "another --out folder" in err
+    # --resume where synth-fit can continue the folder: its own run, or a checkpoint alone
+    assert (f"--resume {folder}" in err) == (earlier in ("synth-fit", "interrupted fit"))
+    assert snapshot(folder) == before
+
+
+def test_synth_fit_refuses_an_out_that_is_a_file(capsys, tmp_path, sound, no_fit):
+    path = tmp_path / "taken"
+    path.write_text("mine")
+    assert "it is a file, not a folder" in refused(capsys, synth_fit(sound, path))
+    assert path.read_text() == "mine"
+
+
+def test_synth_fit_interrupted_says_so_on_stderr_and_keeps_the_old_run(
+    capsys, tmp_path, sound, monkeypatch
+):
+    import dirax.audio.matching as matching
+
+    def interrupted(*args, **kwargs):
+        raise matching.AudioFitInterrupted("fit interrupted at iteration 0; nothing kept")
+
+    monkeypatch.setattr(matching, "fit", interrupted)
+    folder = tmp_path / "run"
+    before = make_run(folder, "fit")
+    assert main(synth_fit(sound, folder, "--force")) == 130
+    printed = capsys.readouterr()
+    assert printed.err == "dirax: fit interrupted at iteration 0; nothing kept\n"
+    assert "interrupted" not in printed.out
+    assert snapshot(folder) == before  # the --force run wrote nothing: nothing was replaced
+
+
+def test_synth_fit_force_replaces_a_fit(capsys, tmp_path, sound, target):
+    folder = tmp_path / "run"
+    make_run(folder, "fit")
+    assert main(synth_fit(sound, folder, "--force")) == 0
+    left = snapshot(folder)
+    written = {"checkpoint.npz", "best.wav", *rundir.SYNTH_FIT_FILES[2:], "notes.txt"}
+    assert set(left) - {"best_2.wav"} == written  # best_2.wav when two results are selected
+    assert b'"samples"' in left["params.json"]  # the synth fit's, not the old fit's
+    assert not list(folder.glob(rundir.ASIDE_PREFIX + "*"))
+    assert rundir.run_kind(folder).command == "synth-fit"
+    capsys.readouterr()
+    # now a fresh synth-fit is refused naming --resume, and an image fit names no --resume
+    assert f"--resume {folder}" in refused(capsys, synth_fit(sound, folder))
+    err = refused(capsys, command("fit", target, folder))
+    assert "a synth-fit run" in err and "--resume" not in err

@@ -29,6 +29,7 @@ from dirax.audio.losses import TERMS, WINDOWS, SpectralLoss
 from dirax.audio.select import TERMINATE_FRACTION, check_iterations, terminate
 from dirax.errors import AudioError, check_seed  # noqa: F401 (AudioError re-used by tests)
 from dirax.jax_api import jax_function
+from dirax.optimize import rundir
 from dirax.optimize.space import ParamSpace
 
 METHODS = ("adelta", "ad")
@@ -367,8 +368,9 @@ _ARRAYS = ("u", "init_u", "best_u", "best_loss", "status", "stopped_at", "clock"
 
 
 def save_checkpoint(directory, state: LoopState, fingerprint: dict) -> Path:
-    """directory/checkpoint.npz via a temporary file, so a kill never leaves half a file."""
+    """directory/checkpoint.npz via `rundir.atomic_write`, so a kill never leaves half a file."""
     directory = Path(directory)
+    rundir.before_write(directory)  # a --force claim moves the earlier run aside now
     directory.mkdir(parents=True, exist_ok=True)
     arrays = {name: getattr(state, name) for name in _ARRAYS}
     arrays.update({f"opt_{i}": leaf for i, leaf in enumerate(state.opt_leaves)})
@@ -382,11 +384,11 @@ def save_checkpoint(directory, state: LoopState, fingerprint: dict) -> Path:
         "wall": state.wall,
     }
     arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
-    path, tmp = directory / CHECKPOINT, directory / (CHECKPOINT + ".tmp")
-    with open(tmp, "wb") as handle:
-        np.savez(handle, **arrays)
-    tmp.replace(path)
-    return path
+    return rundir.atomic_write(
+        directory / CHECKPOINT,
+        lambda handle: np.savez(handle, **arrays),
+        note="; the previous checkpoint there, if any, is unchanged",
+    )
 
 
 def load_checkpoint(directory, fingerprint: dict) -> LoopState:

@@ -4,12 +4,14 @@ The last step of the audio pipeline: best.wav and best_2..4.wav (16-bit PCM at t
 file's own rate, level and length), params.json (what `dirax synth-render` reads back),
 spectrograms.png (target | result on a log-frequency axis, one colour scale), convergence.png
 (each restart's weighted loss against its own clock, and the median), history.csv (one row per
-iteration and restart, every term at every window) and summary.json.
+iteration and restart, every term at every window) and summary.json. Every file is written
+through `dirax.optimize.rundir` (atomic; a `--force` run replaces the old one only here).
 """
 
 from __future__ import annotations
 
 import csv
+import io
 import json
 from pathlib import Path
 
@@ -17,6 +19,7 @@ import numpy as np
 
 from dirax.audio.losses import TERMS, stft
 from dirax.audio.wav import write_like_source
+from dirax.optimize import rundir
 
 PARAMS_FORMAT = 1
 SPECTROGRAM_WINDOW, SPECTROGRAM_HOP = 1024, 256
@@ -38,6 +41,7 @@ def params_document(result, params: dict) -> dict:
 def write_outputs(out, result) -> dict[str, Path]:
     """Write every output file into `out` (created); name -> path."""
     out = Path(out)
+    rundir.before_write(out)  # a --force claim moves the earlier run aside now, not before
     out.mkdir(parents=True, exist_ok=True)
     files = {}
     for k, audio in enumerate(result.selected_audio):
@@ -56,8 +60,7 @@ def write_outputs(out, result) -> dict[str, Path]:
 
 
 def _write_json(path: Path, document: dict) -> Path:
-    path.write_text(json.dumps(document, indent=2) + "\n", encoding="utf-8")
-    return path
+    return rundir.write_text(path, json.dumps(document, indent=2) + "\n")
 
 
 def spectrogram_db(audio: np.ndarray) -> np.ndarray:
@@ -95,8 +98,10 @@ def plot_spectrograms(path: Path, target: np.ndarray, result: np.ndarray, rate: 
         ax.set_xlabel("time (s)")
     axes[0].set_ylabel("frequency (Hz)")
     fig.colorbar(mesh, ax=axes, label="dB (one scale for both)")
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    try:
+        rundir.atomic_write(path, lambda handle: fig.savefig(handle, format="png", dpi=100))
+    finally:
+        plt.close(fig)
     return path
 
 
@@ -118,8 +123,10 @@ def plot_convergence(path: Path, times: np.ndarray, losses: np.ndarray) -> Path:
     ax.set_yscale("log")
     ax.set_xlabel("seconds per restart")
     ax.set_ylabel("weighted loss")
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    try:
+        rundir.atomic_write(path, lambda handle: fig.savefig(handle, format="png", dpi=100))
+    finally:
+        plt.close(fig)
     return path
 
 
@@ -128,25 +135,25 @@ def write_history(path: Path, result) -> Path:
     history = result.history
     windows = result.config.windows
     columns = [f"{t}_{w}" for t in TERMS for w in windows]
-    with open(path, "w", newline="", encoding="utf-8") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(["iteration", "restart", "time_s", "loss", *columns])
-        for i, iteration in enumerate(history["iteration"]):
-            for r in range(len(history["loss"][i])):
-                loss = history["loss"][i][r]
-                if not np.isfinite(loss):
-                    continue
-                terms = np.asarray(history["terms"][i][r]).reshape(-1)
-                writer.writerow(
-                    [
-                        int(iteration),
-                        r,
-                        f"{history['time'][i][r]:.4f}",
-                        f"{loss:.6g}",
-                        *(f"{v:.6g}" for v in terms),
-                    ]
-                )
-    return path
+    handle = io.StringIO(newline="")
+    writer = csv.writer(handle)
+    writer.writerow(["iteration", "restart", "time_s", "loss", *columns])
+    for i, iteration in enumerate(history["iteration"]):
+        for r in range(len(history["loss"][i])):
+            loss = history["loss"][i][r]
+            if not np.isfinite(loss):
+                continue
+            terms = np.asarray(history["terms"][i][r]).reshape(-1)
+            writer.writerow(
+                [
+                    int(iteration),
+                    r,
+                    f"{history['time'][i][r]:.4f}",
+                    f"{loss:.6g}",
+                    *(f"{v:.6g}" for v in terms),
+                ]
+            )
+    return rundir.write_text(path, handle.getvalue())
 
 
 __all__ = [

@@ -124,11 +124,21 @@ def write_wav(path, audio: np.ndarray, rate: int) -> Path:
     """Write mono `audio` (floats, clipped to [-1, 1]) as 16-bit PCM WAV."""
     import soundfile
 
+    from dirax.optimize import rundir
+
     path = Path(path)
     samples = np.clip(np.nan_to_num(np.asarray(audio, np.float64)), -1.0, 1.0)
+    # written to a file object (atomic, see rundir), so the format comes from the name here
+    suffix = path.suffix[1:].upper()
+    kind = suffix if suffix in soundfile.available_formats() else "WAV"
     try:
-        soundfile.write(str(path), samples, int(rate), subtype="PCM_16")
-    except (RuntimeError, soundfile.LibsndfileError, OSError) as error:
+        rundir.atomic_write(
+            path,
+            lambda handle: soundfile.write(
+                handle, samples, int(rate), subtype="PCM_16", format=kind
+            ),
+        )
+    except (RuntimeError, soundfile.LibsndfileError) as error:
         raise AudioError(f"cannot write {str(path)!r}: {error}") from None
     return path
 

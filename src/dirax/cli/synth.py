@@ -9,10 +9,12 @@ dirax program over one axis in a .py file.
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 from dirax.cli.args import EXIT_INTERRUPTED
 from dirax.errors import AudioError, DiraxError
+from dirax.optimize import rundir
 
 SYNTH_HELP = "fm (the FM synth of Figure 4.1) or path/to/file.py[:NAME] (a program over t)"
 
@@ -73,34 +75,37 @@ def cmd_synth_fit(args, out) -> int:
     from dirax.audio.wav import load_target
 
     out_dir = _out_folder(args)
-    options = read_options(args.options)
-    target = load_target(args.target, args.rate)
-    for note in target.notes:
-        print(f"dirax synth-fit: {note}", file=out)
-    synth = make_synth(args.synth, options, target.rate, target.seconds)
-    try:
-        result = fit(
-            synth,
-            target,
-            restarts=args.restarts,
-            iters=args.iters,
-            seed=args.seed,
-            method=args.method,
-            out=out_dir,
-            resume=bool(args.resume),
-            progress=not args.quiet,
-            learning_rate=args.lr,
-        )
-    except AudioFitInterrupted as stop:
-        print(f"dirax: {stop}", file=out)
-        return EXIT_INTERRUPTED
+    # checked before the target is read and the step compiled: a folder holding another run,
+    # a file, no write access; with --force the old run goes only once this one writes
+    with rundir.claim(out_dir, "synth-fit", force=args.force, resume=bool(args.resume)):
+        options = read_options(args.options)
+        target = load_target(args.target, args.rate)
+        for note in target.notes:
+            print(f"dirax synth-fit: {note}", file=out)
+        synth = make_synth(args.synth, options, target.rate, target.seconds)
+        try:
+            result = fit(
+                synth,
+                target,
+                restarts=args.restarts,
+                iters=args.iters,
+                seed=args.seed,
+                method=args.method,
+                out=out_dir,
+                resume=bool(args.resume),
+                progress=not args.quiet,
+                learning_rate=args.lr,
+            )
+        except AudioFitInterrupted as stop:
+            print(f"dirax: {stop}", file=sys.stderr)  # one line, where errors go
+            return EXIT_INTERRUPTED
     print_fit(result, out)
     return 0
 
 
 def _out_folder(args) -> Path:
-    """Where the fit writes (--out, --resume, else out/synth-fit/TARGET): the one place that
-    decides it, so a shared run-folder module can replace it."""
+    """Where the fit writes (--out, --resume, else out/synth-fit/TARGET); `rundir.claim`
+    checks it before any work."""
     if args.resume and args.out and Path(args.out) != Path(args.resume):
         raise DiraxError("--resume DIR continues the fit in DIR; drop --out or give the same DIR")
     return Path(args.resume or args.out or f"out/synth-fit/{Path(args.target).stem}")
@@ -155,7 +160,8 @@ def add_parser(sub) -> None:
         "gradients by Aδ (default), Pareto-rank early termination and the §4.3.3 selection. "
         "Writes best.wav, best_2..4.wav, params.json, spectrograms.png, convergence.png, "
         "history.csv and summary.json into --out; Ctrl-C leaves a checkpoint that --resume "
-        "continues.",
+        "continues. A folder that holds an earlier run is refused (--resume continues a "
+        "synth-fit, --force replaces it).",
     )
     p.add_argument("synth", metavar="SYNTH", help=SYNTH_HELP)
     p.add_argument("--target", required=True, help="the sound to match (WAV, FLAC, OGG)")
@@ -178,6 +184,7 @@ def add_parser(sub) -> None:
         help="Adam learning rate, in units of each parameter's range (default 0.02)",
     )
     p.add_argument("--resume", metavar="DIR", help="continue the fit checkpointed in DIR")
+    p.add_argument("--force", action="store_true", help=rundir.FORCE_HELP)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=cmd_synth_fit)
 

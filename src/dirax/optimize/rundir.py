@@ -1,9 +1,11 @@
-"""Run folders: the --out folder of a fit, compare, fit-sequence or smooth --tune run, claimed
-before the work starts and written atomically, so that no run overwrites another by accident.
+"""Run folders: the --out folder of a fit, compare, fit-sequence, smooth --tune or synth-fit
+run, claimed before the work starts and written atomically, so that no run overwrites another
+by accident.
 
 Sits in the applications layer (`dirax.optimize`), below the commands of `dirax.cli` that take
 --out (each wraps its run in `claim`) and beside the writers of run files (`checkpoint`,
-`report`, `compare`, `sequence`, `dirax.tune.report`), which call `before_write` before their
+`report`, `compare`, `sequence`, `dirax.tune.report`, `dirax.audio.report` and
+`dirax.audio.procedure`'s checkpoint), which call `before_write` before their
 first file and write through `atomic_write`. A later command that writes a run folder adds a
 `RunKind` to `RUN_KINDS` and does the same.
 
@@ -90,6 +92,17 @@ FIT_FILES = (
 # the method folders of `dirax compare` (`optimize.compare.METHODS`; a test keeps them equal)
 COMPARE_METHODS = ("ours", "o-wo", "fd", "spsa", "ad", "cma-es", "nelder-mead", "powell")
 
+# what `dirax synth-fit` writes (`audio.report.write_outputs`, `audio.procedure.save_checkpoint`)
+SYNTH_FIT_FILES = (
+    "best.wav",
+    "best_[0-9]*.wav",
+    "params.json",
+    "spectrograms.png",
+    "convergence.png",
+    "history.csv",
+    "summary.json",
+)
+
 RUN_KINDS = (
     RunKind(
         "compare",
@@ -108,6 +121,15 @@ RUN_KINDS = (
         "a smooth --tune run",
         ("front.json", "variant_[0-9]*.json"),
         ("front.json", "rules.md", "pareto.png", "strip.png", "variant_[0-9]*.json"),
+    ),
+    # before "fit": both write checkpoint.npz, params.json and summary.json; a synth fit's
+    # sounds and spectrograms tell it apart (an interrupted one, a checkpoint alone, does not)
+    RunKind(
+        "synth-fit",
+        "a synth-fit run",
+        ("best.wav", "spectrograms.png"),
+        ("checkpoint.npz", *SYNTH_FIT_FILES),
+        resumable="checkpoint.npz",
     ),
     RunKind(
         "fit",
@@ -156,12 +178,24 @@ def _listing(entries: list[Path], shown: int = 4) -> str:
     return ", ".join(names[:shown]) + more
 
 
+def _resumable_by(command: str, kind: RunKind | None, entries: list[Path]) -> str | None:
+    """The file of `folder` that `command --resume` continues: that of a run of its own kind,
+    or a checkpoint alone (an interrupted fit or synth-fit: both write checkpoint.npz, and
+    --resume checks whose it is)."""
+    own = next((k.resumable for k in RUN_KINDS if k.command == command and k.resumable), None)
+    if kind is None or own is None:
+        return None
+    if kind.command == command or [e.name for e in entries] == [own]:
+        return own
+    return None
+
+
 def refusal(folder: Path, command: str, entries: list[Path]) -> str:
     """Why `command` does not write into `folder`, and the three ways on."""
     kind = run_kind(folder)
     what = kind.what if kind else "files of an earlier run"
     ways = []
-    resumable = kind.resumable if kind is not None and kind.command == command else None
+    resumable = _resumable_by(command, kind, entries)
     if resumable and (folder / resumable).is_file():
         ways.append(f"continue it with --resume {folder}")
     ways.append("replace it with --force (its files go once the new run writes its first)")
@@ -400,6 +434,7 @@ __all__ = [
     "COMPARE_METHODS",
     "FIT_FILES",
     "RUN_KINDS",
+    "SYNTH_FIT_FILES",
     "RunKind",
     "atomic_write",
     "before_write",
