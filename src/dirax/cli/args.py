@@ -26,7 +26,31 @@ SHADER_HELP = "a built-in name or path/to/file.py[:NAME]"
 SOURCE_HELP = "a fit result folder (dirax fit --out), a built-in name or path/to/file.py[:NAME]"
 BACKENDS = ("jax", "numpy")
 
-_SIZE = re.compile(r"\s*(\d+)\s*[xX]\s*(\d+)\s*")
+_SIZE = re.compile(r"\s*([-+]?\d+)\s*[xX]\s*([-+]?\d+)\s*")
+# options whose value may start with "-" (a negative size): argparse would take "-5x10" for an
+# option and answer "expected one argument", so such a value is attached as --size=-5x10
+DASH_VALUE_OPTIONS = ("--size",)
+_DASH_VALUE = re.compile(r"-[\d.]")
+
+
+def attach_dash_values(argv: list[str]) -> list[str]:
+    """argv with `--size -5x10` rewritten as `--size=-5x10`, so a negative size reaches
+    `parse_size` (and its message) instead of argparse's "expected one argument"."""
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        arg = argv[i]
+        if arg == "--":  # everything after it is positional: leave it alone
+            out.extend(argv[i:])
+            break
+        following = argv[i + 1] if i + 1 < len(argv) else None
+        if arg in DASH_VALUE_OPTIONS and following and _DASH_VALUE.match(following):
+            out.append(f"{arg}={following}")
+            i += 2
+            continue
+        out.append(arg)
+        i += 1
+    return out
 
 
 def parse_size(text: str) -> tuple[int, int]:
@@ -111,6 +135,7 @@ __all__ = [
     "add_backend_argument",
     "add_program_argument",
     "add_target_arguments",
+    "attach_dash_values",
     "check_seed",
     "is_scene",
     "optional_size",

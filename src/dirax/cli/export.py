@@ -17,11 +17,20 @@ from dirax.cli.output import check_output_folder, write_text
 from dirax.errors import DiraxError, ParamError
 from dirax.loader import load_source
 
+# what a GLSL source file is called: .glsl, and the fragment-shader suffixes editors know
+GLSL_SUFFIXES = (".glsl", ".frag", ".fs", ".fsh")
+
 
 def _output_path(text: str | None, program) -> Path | None:
     if text == "-":
         return None
     path = Path(text or f"{program.name}.glsl")
+    if path.suffix.lower() not in GLSL_SUFFIXES:
+        # e.g. -o x.png: GLSL source written into an image name is a mistake, not a wish
+        raise DiraxError(
+            f"-o: dirax export --glsl writes GLSL source; give a path ending in "
+            f"{', '.join(GLSL_SUFFIXES)} (or - for stdout), got {text!r}"
+        )
     check_output_folder(path)
     return path
 

@@ -27,7 +27,7 @@ from dirax.cli import (
     smooth,
     view,
 )
-from dirax.cli.args import EXIT_ERROR, EXIT_OK
+from dirax.cli.args import EXIT_ERROR, EXIT_OK, attach_dash_values
 from dirax.errors import DiraxError
 
 # in the order `dirax --help` lists them
@@ -64,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the dirax command line; returns the exit status (0 ok, 2 error)."""
     parser = build_parser()
     try:
-        args = parser.parse_args(argv)
+        args = parser.parse_args(attach_dash_values(sys.argv[1:] if argv is None else argv))
     except SystemExit as done:
         return _exit_status(done)
     with warnings.catch_warnings():

@@ -7,7 +7,7 @@ jitter by); neither changes what the program computes.
 Values arrive as a dict from name to number or sequence; names left out take their defaults.
 Unknown names, wrong sizes and non-numbers are errors that say what the program declares;
 values outside the declared range only warn, since ranges guide optimizers rather than bound
-the math.
+the math; a declaration whose own default is NaN or outside its range is refused.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -96,9 +97,34 @@ def param(default, lo=None, hi=None, *, init=None, scale=None) -> Param:
         return bs
 
     lo_t, hi_t = bound(lo, "lo"), bound(hi, "hi")
+    _check_declared(values, lo_t, hi_t, default)
+    return Param(values, lo_t, hi_t, is_vector).hinted(init=init, scale=scale)
+
+
+def _check_declared(values, lo_t, hi_t, default) -> None:
+    """Refuse a declaration no value could satisfy: a NaN or infinite default, a NaN bound,
+    lo > hi, or a default outside [lo, hi] (ranges guide optimizers, which start from the
+    default, so a default outside them is a typo, not a choice)."""
+    shown = default if isinstance(default, int | float) else tuple(values)
+    if not all(math.isfinite(v) for v in values):
+        raise ParamError(f"dx.param({shown!r}): a parameter's default must be finite numbers")
+    for name, bound in (("lo", lo_t), ("hi", hi_t)):
+        if bound is not None and any(math.isnan(b) for b in bound):
+            raise ParamError(f"dx.param({shown!r}, {name}=...): a bound is NaN, got {bound}")
     if lo_t and hi_t and any(a > b for a, b in zip(lo_t, hi_t, strict=True)):
         raise ParamError(f"a parameter's lo {lo_t} exceeds its hi {hi_t}")
-    return Param(values, lo_t, hi_t, is_vector).hinted(init=init, scale=scale)
+    lo_all = lo_t or (-math.inf,) * len(values)
+    hi_all = hi_t or (math.inf,) * len(values)
+    outside = [
+        i for i, (v, a, b) in enumerate(zip(values, lo_all, hi_all, strict=True)) if not a <= v <= b
+    ]
+    if outside:
+        i = outside[0]
+        which = f" (component {i})" if len(values) > 1 else ""
+        raise ParamError(
+            f"dx.param({shown!r}): the default{which} {values[i]:g} lies outside its declared "
+            f"range [{lo_all[i]:g}, {hi_all[i]:g}]; move the default inside the range or widen it"
+        )
 
 
 def _init_range(init, size: int) -> tuple[Bound, Bound]:
@@ -128,6 +154,12 @@ def resolve(
     specs: tuple[ParamSpec, ...], values: dict | None, program: str
 ) -> dict[str, np.ndarray]:
     """Every parameter's value as a float64 array of shape (size,), defaults filled in."""
+    if values is not None and not isinstance(values, Mapping):
+        raise ParamError(
+            f"parameter values of program {program!r} are a dict from name to value, e.g. "
+            f"{{{', '.join(repr(s.name) + ': ...' for s in specs[:2])}}}; got a "
+            f"{type(values).__name__}: {_short(values)}"
+        )
     values = dict(values or {})
     by_name = {s.name: s for s in specs}
     unknown = [k for k in values if k not in by_name]
@@ -172,3 +204,8 @@ def resolve(
 
 def _fmt(bound: tuple[float, ...]) -> str:
     return f"{bound[0]:g}" if len(set(bound)) == 1 else str(tuple(bound))
+
+
+def _short(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."

@@ -11,7 +11,10 @@ from `dirax.view.session`). Standard library only, bound to 127.0.0.1 and nothin
 The browser sends nothing but parameter values, and the server evaluates nothing it is sent
 (the edited ``animate`` function is compiled by the browser's WebGL only). Requests must name
 this server in ``Host`` (no DNS rebinding), a POST must be ``application/json`` from the page's
-own origin (no cross-site form posts), and bodies over `MAX_BODY` bytes are refused (413).
+own origin (no cross-site form posts), bodies over `MAX_BODY` bytes are refused (413), and a
+body shorter than its Content-Length (the client stopped sending, or stalled for `BODY_TIMEOUT`
+seconds) is refused (400) and nothing is saved. A client that goes away mid-answer is dropped
+quietly (no BrokenPipe traceback on the terminal).
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from __future__ import annotations
 import errno
 import json
 import socketserver
+import sys
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from importlib import resources
 
@@ -29,6 +33,7 @@ from dirax.view.values import RejectedValues
 HOST = "127.0.0.1"
 DEFAULT_PORT = 8765
 MAX_BODY = 64 * 1024  # parameter values fit in a few kilobytes
+BODY_TIMEOUT = 5.0  # seconds a POST body may take to arrive in full (a few kB from this host)
 _DRAIN = 1024 * 1024  # read (and drop) this much of a too large body before answering 413
 
 _PAGE_CSP = (
@@ -58,6 +63,16 @@ class ViewServer(ThreadingHTTPServer):
     def server_bind(self) -> None:  # no reverse DNS look-up of the host (HTTPServer's getfqdn)
         socketserver.TCPServer.server_bind(self)
         self.server_name, self.server_port = self.server_address[:2]
+
+    def handle_error(self, request, client_address) -> None:
+        """A client that closed its connection (a reload, a closed tab) is not an error of
+        the server: one log line, no traceback; anything else as socketserver reports it."""
+        error = sys.exc_info()[1]
+        if isinstance(error, ConnectionError | TimeoutError):
+            if self.log is not None:
+                self.log(f"{client_address[0]} went away ({type(error).__name__})")
+            return
+        super().handle_error(request, client_address)
 
     @property
     def url(self) -> str:
@@ -173,7 +188,9 @@ class ViewHandler(BaseHTTPRequestHandler):
                 [("Connection", "close")],
             )
             return
-        body = self.rfile.read(length)
+        body = self._read_body(length)
+        if body is None:
+            return
         try:
             answer = self.server.session.save(body)
         except RejectedValues as error:
@@ -182,3 +199,23 @@ class ViewHandler(BaseHTTPRequestHandler):
             self._error(500, str(error))
         else:
             self._json(200, answer)
+
+    def _read_body(self, length: int) -> bytes | None:
+        """The `length` bytes of the body, or None after answering 400 when fewer arrive
+        within BODY_TIMEOUT seconds (a truncated body must not be saved as if it were whole)."""
+        self.connection.settimeout(BODY_TIMEOUT)
+        try:
+            body = self.rfile.read(length)
+        except TimeoutError:
+            body = b""  # what arrived is unknown to us: the buffered reader dropped it
+        finally:
+            self.connection.settimeout(self.timeout)
+        if len(body) == length:
+            return body
+        self.close_connection = True
+        self._json(
+            400,
+            {"error": f"the body ended after {len(body)} of its {length} bytes (Content-Length)"},
+            [("Connection", "close")],
+        )
+        return None
