@@ -37,6 +37,11 @@ from dataclasses import fields as dataclass_fields
 import numpy as np
 
 from dirax.backends import BACKENDS, get_backend
+
+# check_memory re-exported: the API layer refuses requests through this module, which is the
+# only one above both the transforms and the backends
+from dirax.backends.memory import MemoryEstimate, evaluation_estimate
+from dirax.backends.memory import check_memory as check_memory
 from dirax.errors import DiraxError, GradientError
 from dirax.ir.graph import Graph
 from dirax.ir.printer import dump as dump_text
@@ -346,3 +351,14 @@ def evaluate(
     if hasattr(module, "lower"):  # built once per graph and grid; `evaluate` then reuses it
         lower(program, options, cache=cache)
     return module.evaluate(graph, shape, params, inputs, seed=seed, check=check, dtype=dtype)
+
+
+def memory_estimate(
+    program, options: CompileOptions, *, batch: int = 1, dtype=None
+) -> MemoryEstimate:
+    """The memory evaluating `program` under `options` takes at its peak, for `batch`
+    parameter sets at once (`backends.memory`); compiles the graph (cached), lowers nothing."""
+    shape = _checked_shape(options)
+    graph = compile_graph(program, options=options)
+    itemsize = np.dtype(np.float32 if dtype is None else dtype).itemsize
+    return evaluation_estimate(graph, shape, options.backend, itemsize=itemsize, batch=batch)

@@ -44,6 +44,10 @@ class ImageError(DiraxError):
     """A target image cannot be read or used (not an image, empty, too small)."""
 
 
+class MemoryLimitError(DiraxError):
+    """A request would need more memory than the machine has (or than max_memory allows)."""
+
+
 class FitError(DiraxError):
     """A fit cannot start or resume (bad settings, a corrupt or mismatched checkpoint)."""
 

@@ -63,11 +63,32 @@ def _checked(program: ProgramDef, dims: tuple) -> tuple[int, ...]:
     return tuple(int(d) for d in dims)
 
 
-def evaluate_fields(program, options: CompileOptions, values, seed, check, dtype) -> np.ndarray:
+def render_estimate(program, options: CompileOptions, dtype=None):
+    """The memory `evaluate_fields` takes at its peak (`backends.memory.MemoryEstimate`): the
+    evaluation and, for a vector program, its fields stacked into one (..., C) array."""
+    estimate = pipeline.memory_estimate(program, options, dtype=dtype)
+    if program.output_size:
+        itemsize = np.dtype(np.float32 if dtype is None else dtype).itemsize
+        samples = int(np.prod(options.shape))
+        estimate = estimate.plus("the stacked image", samples * program.output_size * itemsize)
+    return estimate
+
+
+def evaluate_fields(
+    program, options: CompileOptions, values, seed, check, dtype, max_memory=None
+) -> np.ndarray:
     """Run `program` compiled under `options` (backend, grid shape) and stack its field outputs
     as an image: the one evaluation path of programs and of the objects built from them
-    (smoothed programs)."""
+    (smoothed programs). A request whose `render_estimate` exceeds `max_memory` (bytes or
+    '30G'; None: the memory this machine has available) is refused before it runs."""
     seed = check_seed(seed)
+    pipeline.check_memory(
+        render_estimate(program, options, dtype),
+        max_memory,
+        f"evaluating {program.name!r} over {' x '.join(map(str, options.shape))} samples "
+        f"on the {options.backend} backend",
+        "Render a smaller size.",
+    )
     result = pipeline.evaluate(program, options, values, seed=seed, check=check, dtype=dtype)
     return stack_channels(result.fields, program.output_size)
 
@@ -193,11 +214,14 @@ class Program(ProgramDef):
             out.trace_owner = trace_owner
         return out
 
-    def evaluate(self, shape, params=None, backend="jax", seed=0, check=False, dtype=None):
-        """The output over a grid of `shape` samples (axis order), laid out last axis first."""
+    def evaluate(
+        self, shape, params=None, backend="jax", seed=0, check=False, dtype=None, max_memory=None
+    ):
+        """The output over a grid of `shape` samples (axis order), laid out last axis first;
+        refused (MemoryLimitError) when its estimate exceeds `max_memory` (see render)."""
         values = resolve(self.params, params, self.name)
         options = CompileOptions(backend=backend, shape=tuple(shape))
-        return evaluate_fields(self, options, values, seed, check, dtype)
+        return evaluate_fields(self, options, values, seed, check, dtype, max_memory)
 
     def render(
         self,
@@ -210,14 +234,18 @@ class Program(ProgramDef):
         seed=0,
         check=False,
         dtype=None,
+        max_memory=None,
     ) -> np.ndarray:
         """The image: (H, W) for a scalar program, (H, W, C) for a vector one.
 
         Pixel (i, j) is evaluated at x = j + 0.5, y = i + 0.5 (pixel centres, pixel units, y
         growing downwards). `params` maps names to values; names left out take defaults.
+        A size whose memory estimate (`render_estimate`) exceeds `max_memory` (bytes or a
+        size such as '30G'; None: the memory this machine has available now) raises
+        MemoryLimitError before anything is allocated.
         """
         dims = _grid_shape(self, width, height, shape)
-        return self.evaluate(dims, params, backend, seed, check, dtype)
+        return self.evaluate(dims, params, backend, seed, check, dtype, max_memory)
 
     def grid_dims(self, width=None, height=None, shape=None) -> tuple[int, ...]:
         """The grid size in axis order from width/height (2D) or shape=, checked."""

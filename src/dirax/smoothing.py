@@ -84,10 +84,12 @@ class SmoothedProgram:
         """The smoothed IR (for the constant-ρ mode: the one for this grid and parameters)."""
         return compile_graph(self.program, options=self.compile_options(dims, params))
 
-    def evaluate(self, shape, params=None, backend="jax", seed=0, check=False, dtype=None):
+    def evaluate(
+        self, shape, params=None, backend="jax", seed=0, check=False, dtype=None, max_memory=None
+    ):
         options = replace(self.compile_options(shape, params), backend=backend, shape=tuple(shape))
         values = resolve(self.params, params, self.program.name)
-        return evaluate_fields(self.program, options, values, seed, check, dtype)
+        return evaluate_fields(self.program, options, values, seed, check, dtype, max_memory)
 
     def render(
         self,
@@ -100,13 +102,15 @@ class SmoothedProgram:
         seed=0,
         check=False,
         dtype=None,
+        max_memory=None,
     ) -> np.ndarray:
         """The bandlimited image, laid out like `Program.render` ((H, W) or (H, W, C)).
 
-        `seed` picks the per-pixel random numbers of MC-smoothed nodes (same seed, same image).
+        `seed` picks the per-pixel random numbers of MC-smoothed nodes (same seed, same image);
+        `max_memory` as for `Program.render`.
         """
         dims = self.program.grid_dims(width, height, shape)
-        return self.evaluate(dims, params, backend, seed, check, dtype)
+        return self.evaluate(dims, params, backend, seed, check, dtype, max_memory)
 
     def __repr__(self) -> str:
         o = self.options

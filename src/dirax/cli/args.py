@@ -9,6 +9,7 @@ table, and the `add_argument` calls that several commands repeat word for word.
 
 from __future__ import annotations
 
+import argparse
 import re
 
 from dirax.errors import DiraxError
@@ -94,6 +95,28 @@ def add_backend_argument(p) -> None:
     p.add_argument("--backend", choices=BACKENDS, default="jax", help="backend (default: jax)")
 
 
+def add_max_memory_argument(p) -> None:
+    """--max-memory of the commands that refuse what would not fit (`backends.memory`)."""
+    p.add_argument(
+        "--max-memory",
+        metavar="SIZE",
+        type=checked_memory,
+        help="refuse a request whose memory estimate exceeds SIZE, e.g. 30G or 512M "
+        "(default: the memory this machine has available now); raise it to run anyway",
+    )
+
+
+def checked_memory(text: str) -> str:
+    """--max-memory as given, once it parses (argparse reports a bad one as a usage error)."""
+    from dirax.backends.memory import parse_memory
+
+    try:
+        parse_memory(text)
+    except DiraxError as error:
+        raise argparse.ArgumentTypeError(str(error).replace("max memory: ", "")) from None
+    return text
+
+
 def add_program_argument(p) -> None:
     """--program of `dirax export` and `dirax view`: the program of a fit result folder."""
     p.add_argument(
@@ -133,6 +156,7 @@ __all__ = [
     "SOURCE_HELP",
     "SPEC_HELP",
     "add_backend_argument",
+    "add_max_memory_argument",
     "add_program_argument",
     "add_target_arguments",
     "attach_dash_values",

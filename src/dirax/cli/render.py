@@ -12,6 +12,7 @@ import numpy as np
 from dirax.cli.args import (
     SPEC_HELP,
     add_backend_argument,
+    add_max_memory_argument,
     check_seed,
     is_scene,
     parse_size,
@@ -19,18 +20,43 @@ from dirax.cli.args import (
     scenes_module,
 )
 from dirax.cli.output import png_output_path, save_png
+from dirax.compile import CompileOptions, check_memory
 from dirax.errors import DiraxError, ParamError
 from dirax.loader import REMOVED_KEY, load_program
 from dirax.optimize.space import resampled
+from dirax.program import render_estimate
 from dirax.shaders import default_size
+
+# rows converted to 8 bits at a time: the float64 temporaries of a band stay small however
+# large the image (a whole 20000x20000 RGB image in float64 would be 9.6 GB per temporary)
+BAND_VALUES = 2**22
+
+
+def to_bytes(array: np.ndarray) -> np.ndarray:
+    """Floats -> uint8 (NaN 0, +Inf 255, clipped to [0, 1] then scaled), band of rows by band."""
+    array = np.asarray(array)
+    pixels = np.empty(array.shape, dtype=np.uint8)
+    row_values = max(1, int(np.prod(array.shape[1:])))
+    step = max(1, BAND_VALUES // row_values)
+    for start in range(0, array.shape[0], step):
+        band = np.asarray(array[start : start + step], dtype=np.float64)
+        band = np.nan_to_num(band, nan=0.0, posinf=1.0, neginf=0.0)
+        pixels[start : start + step] = np.round(np.clip(band, 0.0, 1.0) * 255.0)
+    return pixels
+
+
+def image_bytes(samples: int, channels: int) -> int:
+    """What `to_image` adds for an image of `samples` pixels: the uint8 array and Pillow's
+    copy (4 bytes a pixel for RGB and RGBA, 1 for grey)."""
+    kept = max(channels, 1) + (2 if channels == 2 else 0)  # vec2 gains a zero blue channel
+    return samples * (kept + (1 if channels <= 1 else 4))
 
 
 def to_image(array: np.ndarray):
     """A rendered array -> Pillow image: scalar grey, vec2 RG(B=0), vec3 RGB, vec4 RGBA."""
     from PIL import Image
 
-    array = np.nan_to_num(np.asarray(array, dtype=np.float64), nan=0.0, posinf=1.0, neginf=0.0)
-    pixels = np.round(np.clip(array, 0.0, 1.0) * 255.0).astype(np.uint8)
+    pixels = to_bytes(array)
     if pixels.ndim == 2:
         return Image.fromarray(pixels, mode="L")
     channels = pixels.shape[-1]
@@ -96,6 +122,33 @@ def _scaled(program, args):
     return resampled(program, (width, height)), width, height
 
 
+def check_render_memory(program, width: int, height: int, backend: str, max_memory) -> None:
+    """Refuse (MemoryLimitError) a render whose evaluation and PNG conversion together would
+    not fit in `max_memory` (None: the memory available), before anything is allocated."""
+    smoothing = getattr(program, "options", None)
+    if smoothing is not None and hasattr(program, "program"):  # a smoothed program
+        # the transform without its constant-rho table: measuring that table is an evaluation
+        options = CompileOptions(transform="smooth", smoothing=smoothing)
+        program = program.program
+    else:
+        options = CompileOptions()
+    options = CompileOptions(
+        transform=options.transform,
+        smoothing=options.smoothing,
+        backend=backend,
+        shape=(width, height),
+    )
+    estimate = render_estimate(program, options).plus(
+        "the PNG", image_bytes(width * height, program.output_size)
+    )
+    check_memory(
+        estimate,
+        max_memory,
+        f"dirax render {program.name} at {width}x{height} ({backend})",
+        "Render a smaller --size (or --scale).",
+    )
+
+
 def cmd_render(args, out) -> int:
     base, program = render_program(args.shader, args.smooth)
     if len(program.axes) != 2:
@@ -117,9 +170,16 @@ def cmd_render(args, out) -> int:
     if args.scale is not None:
         program, width, height = _scaled(program, args)
     path = png_output_path(args.output, program)  # checked before the (possibly slow) render
+    check_render_memory(program, width, height, args.backend, args.max_memory)
     try:
         image = program.render(
-            width, height, params, backend=args.backend, seed=args.seed, check=args.check
+            width,
+            height,
+            params,
+            backend=args.backend,
+            seed=args.seed,
+            check=args.check,
+            max_memory=args.max_memory,
         )
     except ParamError as error:
         if args.params:
@@ -164,6 +224,7 @@ def add_parser(sub) -> None:
         help="fail on NaN/Inf and name the first node that produced one",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of dx.random (default: 0)")
+    add_max_memory_argument(p)
     p.add_argument(
         "--smooth",
         metavar="VARIANT.json",
@@ -172,4 +233,12 @@ def add_parser(sub) -> None:
     p.set_defaults(run=cmd_render)
 
 
-__all__ = ["add_parser", "cmd_render", "render_program", "to_image"]
+__all__ = [
+    "add_parser",
+    "check_render_memory",
+    "cmd_render",
+    "image_bytes",
+    "render_program",
+    "to_bytes",
+    "to_image",
+]
