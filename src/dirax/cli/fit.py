@@ -10,7 +10,12 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from dirax.cli.args import EXIT_INTERRUPTED, add_target_arguments, optional_size
+from dirax.cli.args import (
+    EXIT_INTERRUPTED,
+    add_max_memory_argument,
+    add_target_arguments,
+    optional_size,
+)
 from dirax.errors import DiraxError
 from dirax.loader import load_program
 from dirax.optimize.fit import METHODS, psnr_of_mse
@@ -68,6 +73,7 @@ def cmd_fit(args, out) -> int:
             progress=not args.quiet,
             learning_rate=args.lr,
             schedule=args.schedule,
+            max_memory=args.max_memory,
         )
     except FitInterrupted as stop:
         print(f"dirax: {stop}", file=out)
@@ -108,6 +114,7 @@ def add_parser(sub) -> None:
     )
     p.add_argument("--resume", metavar="DIR", help="continue the fit checkpointed in DIR")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_max_memory_argument(p)
     p.set_defaults(run=cmd_fit)
 
 

@@ -17,6 +17,7 @@ import numpy as np
 
 from dirax.errors import FitError, ImageError
 from dirax.optimize import checkpoint, report
+from dirax.optimize.budget import check_fit_memory
 from dirax.optimize.fit import (
     FitConfig,
     FitState,
@@ -167,6 +168,7 @@ class FitOptions:
     progress: bool = True
     threshold: float | None = None
     init: object = None
+    max_memory: object = None  # bytes or '30G'; None: the memory available (optimize.budget)
     config_options: dict = field(default_factory=dict)
 
 
@@ -216,6 +218,7 @@ def fit(
     progress: bool = True,
     threshold: float | None = None,
     init=None,
+    max_memory=None,
     **options,
 ) -> FitResult:
     """Fit `program`'s parameters to `target` (an image path or an (H, W, 3) array in [0, 1]).
@@ -227,7 +230,8 @@ def fit(
     `init` starts the restarts from given values instead of random draws: a dict name ->
     value (names may include noise scales `<name>__scale`; names left out are drawn) or a
     list of dicts, cycled over the restarts, repeats perturbed (`ParamSpace.inits_from`).
-    Other keyword options go to `FitConfig` (learning_rate, schedule, fd_step, ...).
+    `max_memory` (bytes or '30G'; default: the memory available) refuses a fit whose
+    estimate (`optimize.budget`) exceeds it. Other keyword options go to `FitConfig` (learning_rate, schedule, fd_step, ...).
     """
     request = FitOptions(
         size=size,
@@ -242,6 +246,7 @@ def fit(
         progress=progress,
         threshold=threshold,
         init=init,
+        max_memory=max_memory,
         config_options=options,
     )
     return fit_with(program, target, request)
@@ -250,8 +255,12 @@ def fit(
 def fit_with(program, target, options: FitOptions) -> FitResult:
     """`fit` with its keywords gathered in `options`: check, compile, run, report."""
     _check_request(program, options)
+    # before the target is resized to a given size, else once it has its own
+    check_fit_memory(program, options.size, options)
     target = target_array(target, options.size)
     config = _fit_config(options, (target.shape[1], target.shape[0]))
+    if options.size is None:
+        check_fit_memory(program, config.size, options)
     view, model = fit_model(program, config)
     objective = Objective(model, target, config)
     fingerprint = _fingerprint(program, target, config)
