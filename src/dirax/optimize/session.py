@@ -231,7 +231,8 @@ def fit(
     value (names may include noise scales `<name>__scale`; names left out are drawn) or a
     list of dicts, cycled over the restarts, repeats perturbed (`ParamSpace.inits_from`).
     `max_memory` (bytes or '30G'; default: the memory available) refuses a fit whose
-    estimate (`optimize.budget`) exceeds it. Other keyword options go to `FitConfig` (learning_rate, schedule, fd_step, ...).
+    estimate (`optimize.budget`) exceeds it. Other keyword options go to `FitConfig`
+    (learning_rate, schedule, fd_step, ...).
     """
     request = FitOptions(
         size=size,
