@@ -8,8 +8,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from dirax.cli.args import SPEC_HELP, add_backend_argument, parse_size, read_params
+from dirax.cli.args import (
+    SPEC_HELP,
+    add_backend_argument,
+    add_max_memory_argument,
+    parse_size,
+    read_params,
+)
 from dirax.cli.output import png_output_path, save_png
+from dirax.compile import CompileOptions, check_memory, memory_estimate
 from dirax.errors import DiraxError
 from dirax.loader import load_program
 from dirax.shaders import default_size
@@ -43,6 +50,32 @@ def _one_component(gmap: np.ndarray, program, args) -> np.ndarray:
     return gmap[..., args.component]
 
 
+# float64 temporaries per pixel of signed_to_image (values, magnitude, level, rgb, ...)
+MAP_IMAGE_BYTES = 64
+
+
+def check_map_memory(program, name: str, width: int, height: int, args) -> None:
+    """Refuse a map that cannot fit (MemoryLimitError): one evaluation of the gradient graph
+    (its tile working set, one cotangent per channel, the parameter's density fields), the
+    float64 map and the colouring's temporaries; for fd two renders per component."""
+    spec = next((p for p in program.params if p.name == name), None)
+    if spec is None:
+        return  # gradient_map names the parameters there are
+    samples, channels = width * height, max(program.output_size, 1)
+    transform = None if args.method == "fd" else args.method
+    options = CompileOptions(transform=transform, backend=args.backend, shape=(width, height))
+    estimate = memory_estimate(program, options)
+    estimate = estimate.plus("cotangents and density fields", samples * (channels + spec.size) * 4)
+    estimate = estimate.plus("the map", samples * channels * spec.size * 8)
+    estimate = estimate.plus("the PNG", samples * MAP_IMAGE_BYTES)
+    check_memory(
+        estimate,
+        args.max_memory,
+        f"dirax grad-map of {program.name} at {width}x{height} ({args.method})",
+        "Use a smaller --size.",
+    )
+
+
 def cmd_grad_map(args, out) -> int:
     program = load_program(args.shader)
     if len(program.axes) != 2:
@@ -52,6 +85,7 @@ def cmd_grad_map(args, out) -> int:
     width, height = parse_size(args.size) if args.size else default_size(program)
     params = read_params(args.params) if args.params else {}
     path = png_output_path(args.output or f"{program.name}_d{args.param}.png", program)
+    check_map_memory(program, args.param, width, height, args)
     gmap = program.gradient_map(
         params,
         args.param,
@@ -98,7 +132,8 @@ def add_parser(sub) -> None:
         "-o", "--output", metavar="OUT.png", help="output file (default: NAME_dPARAM.png)"
     )
     add_backend_argument(p)
+    add_max_memory_argument(p)
     p.set_defaults(run=cmd_grad_map)
 
 
-__all__ = ["add_parser", "cmd_grad_map", "signed_to_image"]
+__all__ = ["add_parser", "check_map_memory", "cmd_grad_map", "signed_to_image"]
