@@ -170,8 +170,9 @@ def test_live_samples_counts_axes_a_value_varies_over():
 
 # ---- the estimate against a measured peak ---------------------------------------------------
 
-# Factor the estimate must stay within of the measured peak (resident memory the render adds,
-# ru_maxrss in a fresh subprocess). Measured on a 2-core CPU box: numpy 0.96-1.2, jax 1.0-1.2
+# Factor the estimate must stay within of the measured peak (resident memory the render adds
+# in a fresh subprocess: VmHWM after resetting it, less VmRSS before; ru_maxrss where the
+# reset is not allowed). Measured on a 2-core CPU box: numpy 0.96-1.2, jax 1.0-1.2
 # (the estimate adds up parts that are not all alive at once: the fields are freed before the
 # PNG conversion, so it errs on the safe side).
 FACTOR = 2.0
@@ -183,10 +184,19 @@ MEASURE = textwrap.dedent(
     from dirax.errors import MemoryLimitError
     from dirax.shaders.circle import circle
     backend, size, out = sys.argv[1], sys.argv[2], sys.argv[3]
+    def status(key):
+        with open("/proc/self/status") as f:
+            return next(int(l.split()[1]) * 1024 for l in f if l.startswith(key))
     main(["render", "circle", "--size", "8x8", "--backend", backend, "-o", out])  # imports, jit
-    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    try:  # reset the high-water mark, so that earlier transient peaks do not hide this one
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+        base, peak_of = status("VmRSS:"), lambda: status("VmHWM:")
+    except OSError:
+        base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+        peak_of = lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     assert main(["render", "circle", "--size", size, "--backend", backend, "-o", out]) == 0
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    peak = peak_of()
     w, h = map(int, size.split("x"))
     try:
         check_render_memory(circle, w, h, backend, 1)
