@@ -172,9 +172,10 @@ def test_live_samples_counts_axes_a_value_varies_over():
 
 # Factor the estimate must stay within of the measured peak (resident memory the render adds
 # in a fresh subprocess: VmHWM after resetting it, less VmRSS before; ru_maxrss where the
-# reset is not allowed). Measured on a 2-core CPU box: numpy 0.96-1.2, jax 1.0-1.2
-# (the estimate adds up parts that are not all alive at once: the fields are freed before the
-# PNG conversion, so it errs on the safe side).
+# reset is not allowed). Measured on a 2-core CPU box (estimate / measured): numpy 1.69 at
+# 2000x2000 and 1.31 at 4000x4000, jax 1.51 and 1.31. The estimate adds up parts that are not
+# all alive at once (the fields are freed before the PNG conversion), so it errs on the safe
+# side.
 FACTOR = 2.0
 MEASURE = textwrap.dedent(
     """

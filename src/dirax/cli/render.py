@@ -29,7 +29,8 @@ from dirax.shaders import default_size
 
 # rows converted to 8 bits at a time: the float64 temporaries of a band stay small however
 # large the image (a whole 20000x20000 RGB image in float64 would be 9.6 GB per temporary)
-BAND_VALUES = 2**22
+BAND_VALUES = 2**20
+BAND_TEMPORARIES = 4  # float64 arrays of one band alive at once (the band, nan_to_num, clip, x255)
 
 
 def to_bytes(array: np.ndarray) -> np.ndarray:
@@ -46,10 +47,11 @@ def to_bytes(array: np.ndarray) -> np.ndarray:
 
 
 def image_bytes(samples: int, channels: int) -> int:
-    """What `to_image` adds for an image of `samples` pixels: the uint8 array and Pillow's
-    copy (4 bytes a pixel for RGB and RGBA, 1 for grey)."""
+    """What `to_image` adds for an image of `samples` pixels: the float64 temporaries of one
+    band, the uint8 array and Pillow's copy (4 bytes a pixel for RGB and RGBA, 1 for grey)."""
     kept = max(channels, 1) + (2 if channels == 2 else 0)  # vec2 gains a zero blue channel
-    return samples * (kept + (1 if channels <= 1 else 4))
+    band = min(samples * max(channels, 1), BAND_VALUES) * 8 * BAND_TEMPORARIES
+    return band + samples * (kept + (1 if channels <= 1 else 4))
 
 
 def to_image(array: np.ndarray):
