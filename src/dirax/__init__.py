@@ -18,8 +18,10 @@ import types
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from dirax import audio
     from dirax.backends.numpy_ref import NonFiniteWarning
     from dirax.compile import compile_graph
+    from dirax.dsl.choice import choice
     from dirax.dsl.components import eliminate_if_unused
     from dirax.dsl.functions import (
         abs,
@@ -65,6 +67,7 @@ if TYPE_CHECKING:
         UnsupportedOpError,
     )
     from dirax.export import export_glsl, export_glsl_animation
+    from dirax.learn.features import TracedProgram, trace
     from dirax.optimize import metrics
     from dirax.optimize.session import FitInterrupted, FitResult, fit
     from dirax.program import Program, program
@@ -73,10 +76,13 @@ if TYPE_CHECKING:
     from dirax.smoothing import smooth
     from dirax.tune import TuneError, TuneResult, tune_smoothing
 
-# module -> the public names it defines (`metrics` is itself a module of dirax.optimize)
+# module -> the public names it defines (`metrics` is itself a module of dirax.optimize,
+# `audio` a subpackage of dirax)
 _SOURCES: dict[str, tuple[str, ...]] = {
+    "dirax": ("audio",),
     "dirax.backends.numpy_ref": ("NonFiniteWarning",),
     "dirax.compile": ("compile_graph",),
+    "dirax.dsl.choice": ("choice",),
     "dirax.dsl.components": ("eliminate_if_unused",),
     "dirax.dsl.functions": (
         "abs",
@@ -122,6 +128,7 @@ _SOURCES: dict[str, tuple[str, ...]] = {
         "UnsupportedOpError",
     ),
     "dirax.export": ("export_glsl", "export_glsl_animation"),
+    "dirax.learn.features": ("TracedProgram", "trace"),
     "dirax.optimize": ("metrics",),
     "dirax.optimize.session": ("FitInterrupted", "FitResult", "fit"),
     "dirax.program": ("Program", "program"),
@@ -138,6 +145,10 @@ def __getattr__(name: str) -> Any:
     origin = _ORIGIN.get(name)
     if origin is None:
         raise AttributeError(f"module 'dirax' has no attribute {name!r}")
+    if origin == __name__:  # a subpackage (`audio`): getattr here would come back to this hook
+        value = importlib.import_module(f"{origin}.{name}")
+        globals()[name] = value
+        return value
     module = importlib.import_module(origin)
     try:
         value = getattr(module, name)
@@ -192,12 +203,15 @@ __all__ = [
     "RaymarchingLoop",
     "SceneError",
     "TraceError",
+    "TracedProgram",
     "TuneError",
     "TuneResult",
     "UnsupportedOpError",
     "Vec",
     "abs",
     "atan2",
+    "audio",
+    "choice",
     "clamp",
     "clean_params",
     "compile_graph",
@@ -236,6 +250,7 @@ __all__ = [
     "sqrt",
     "step",
     "tan",
+    "trace",
     "tune_smoothing",
     "vec2",
     "vec3",

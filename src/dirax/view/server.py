@@ -62,7 +62,8 @@ class ViewServer(ThreadingHTTPServer):
 
     def server_bind(self) -> None:  # no reverse DNS look-up of the host (HTTPServer's getfqdn)
         socketserver.TCPServer.server_bind(self)
-        self.server_name, self.server_port = self.server_address[:2]
+        host, port = self.server_address[:2]
+        self.server_name, self.server_port = str(host), int(port)
 
     def handle_error(self, request, client_address) -> None:
         """A client that closed its connection (a reload, a closed tab) is not an error of
