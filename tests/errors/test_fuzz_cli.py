@@ -156,8 +156,13 @@ def command_lines(draw) -> list[str]:
 
 
 def run_in_process(argv: list[str]) -> tuple[int, str]:
+    """main(argv) run in WORK (outputs without -o land there, not in the checkout)."""
     out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+    with (
+        contextlib.chdir(WORK),
+        contextlib.redirect_stdout(out),
+        contextlib.redirect_stderr(err),
+    ):
         code = main(argv)
     return code, err.getvalue()
 
@@ -192,6 +197,7 @@ def test_known_bad_lines_through_a_subprocess():
             text=True,
             timeout=120,
             env={"PYTHONPATH": SRC, "PATH": "/usr/bin:/bin", "JAX_PLATFORMS": "cpu"},
+            cwd=WORK,
         )
         assert done.returncode == 2, (argv, done.returncode, done.stderr)
         assert done.stderr.startswith("dirax: error:") and "Traceback" not in done.stderr
