@@ -14,8 +14,11 @@ The model, per evaluation of `batch` parameter sets (a fit's restarts):
                   at once, each as many samples as the tile has along the axes it varies over
                   (a value of x alone is one row), times the item size
 
-Measured for `circle` (tests/errors/test_errors_memory.py): the estimate lies within a
-factor 2 of the peak resident memory a subprocess adds while rendering.
+Measured for `circle` on a 2-core CPU box (peak resident memory a subprocess adds while
+`dirax render` runs; tests/errors/test_errors_memory.py holds it within a factor 2): the
+estimate is 1.3-1.7x the peak at 2000x2000 and 4000x4000 on both backends, and at 20000x20000
+(jax) it said 11.6 GiB where the render peaked at 9.2 GiB (301 s). It adds up parts that are
+not all alive at once, so it errs on the safe side.
 """
 
 from __future__ import annotations
