@@ -9,6 +9,7 @@ table, and the `add_argument` calls that several commands repeat word for word.
 
 from __future__ import annotations
 
+import argparse
 import re
 
 from dirax.errors import DiraxError
@@ -26,7 +27,31 @@ SHADER_HELP = "a built-in name or path/to/file.py[:NAME]"
 SOURCE_HELP = "a fit result folder (dirax fit --out), a built-in name or path/to/file.py[:NAME]"
 BACKENDS = ("jax", "numpy")
 
-_SIZE = re.compile(r"\s*(\d+)\s*[xX]\s*(\d+)\s*")
+_SIZE = re.compile(r"\s*([-+]?\d+)\s*[xX]\s*([-+]?\d+)\s*")
+# options whose value may start with "-" (a negative size): argparse would take "-5x10" for an
+# option and answer "expected one argument", so such a value is attached as --size=-5x10
+DASH_VALUE_OPTIONS = ("--size",)
+_DASH_VALUE = re.compile(r"-[\d.]")
+
+
+def attach_dash_values(argv: list[str]) -> list[str]:
+    """argv with `--size -5x10` rewritten as `--size=-5x10`, so a negative size reaches
+    `parse_size` (and its message) instead of argparse's "expected one argument"."""
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        arg = argv[i]
+        if arg == "--":  # everything after it is positional: leave it alone
+            out.extend(argv[i:])
+            break
+        following = argv[i + 1] if i + 1 < len(argv) else None
+        if arg in DASH_VALUE_OPTIONS and following and _DASH_VALUE.match(following):
+            out.append(f"{arg}={following}")
+            i += 2
+            continue
+        out.append(arg)
+        i += 1
+    return out
 
 
 def parse_size(text: str) -> tuple[int, int]:
@@ -70,6 +95,28 @@ def add_backend_argument(p) -> None:
     p.add_argument("--backend", choices=BACKENDS, default="jax", help="backend (default: jax)")
 
 
+def add_max_memory_argument(p) -> None:
+    """--max-memory of the commands that refuse what would not fit (`backends.memory`)."""
+    p.add_argument(
+        "--max-memory",
+        metavar="SIZE",
+        type=checked_memory,
+        help="refuse a request whose memory estimate exceeds SIZE, e.g. 30G or 512M "
+        "(default: the memory this machine has available now); raise it to run anyway",
+    )
+
+
+def checked_memory(text: str) -> str:
+    """--max-memory as given, once it parses (argparse reports a bad one as a usage error)."""
+    from dirax.backends.memory import parse_memory
+
+    try:
+        parse_memory(text)
+    except DiraxError as error:
+        raise argparse.ArgumentTypeError(str(error).replace("max memory: ", "")) from None
+    return text
+
+
 def add_program_argument(p) -> None:
     """--program of `dirax export` and `dirax view`: the program of a fit result folder."""
     p.add_argument(
@@ -109,8 +156,10 @@ __all__ = [
     "SOURCE_HELP",
     "SPEC_HELP",
     "add_backend_argument",
+    "add_max_memory_argument",
     "add_program_argument",
     "add_target_arguments",
+    "attach_dash_values",
     "check_seed",
     "is_scene",
     "optional_size",

@@ -42,7 +42,7 @@ from dirax.cli import (
     trace,
     view,
 )
-from dirax.cli.args import EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK
+from dirax.cli.args import EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK, attach_dash_values
 from dirax.errors import DiraxError
 from dirax.optimize import interrupts
 
@@ -177,7 +177,7 @@ def main(argv: list[str] | None = None) -> int:
     by SIGINT/SIGTERM)."""
     parser = build_parser()
     try:
-        args = parser.parse_args(argv)
+        args = parser.parse_args(attach_dash_values(sys.argv[1:] if argv is None else argv))
     except SystemExit as done:
         return _exit_status(done)
     with warnings.catch_warnings(), _Signals(args.command in EXIT_AT_ONCE) as signals:
