@@ -68,6 +68,7 @@ def render_estimate(program, options: CompileOptions, dtype=None):
     """The memory `evaluate_fields` takes at its peak (`backends.memory.MemoryEstimate`): the
     evaluation and, for a vector program, its fields stacked into one (..., C) array."""
     estimate = pipeline.memory_estimate(program, options, dtype=dtype)
+    assert options.shape is not None, "a render estimate needs the grid shape in its options"
     if program.output_size:
         itemsize = np.dtype(np.float32 if dtype is None else dtype).itemsize
         samples = int(np.prod(options.shape))
@@ -83,6 +84,7 @@ def evaluate_fields(
     (smoothed programs). A request whose `render_estimate` exceeds `max_memory` (bytes or
     '30G'; None: the memory this machine has available) is refused before it runs."""
     seed = check_seed(seed)
+    assert options.shape is not None, "evaluate_fields needs the grid shape in its options"
     pipeline.check_memory(
         render_estimate(program, options, dtype),
         max_memory,
