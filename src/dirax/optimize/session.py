@@ -24,6 +24,7 @@ import numpy as np
 
 from dirax.errors import FitError, ImageError
 from dirax.optimize import checkpoint, interrupts, nonfinite, report
+from dirax.optimize.budget import check_fit_memory
 from dirax.optimize.channels import ChannelMatch
 from dirax.optimize.fit import (
     FitConfig,
@@ -184,6 +185,7 @@ class FitOptions:
     progress: bool = True
     threshold: float | None = None
     init: object = None
+    max_memory: object = None  # bytes or '30G'; None: the memory available (optimize.budget)
     config_options: dict = field(default_factory=dict)
 
 
@@ -236,6 +238,7 @@ def fit(
     progress: bool = True,
     threshold: float | None = None,
     init=None,
+    max_memory=None,
     **options,
 ) -> FitResult:
     """Fit `program`'s parameters to `target` (an image path or an (H, W, 3) array in [0, 1]).
@@ -247,7 +250,9 @@ def fit(
     `init` starts the restarts from given values instead of random draws: a dict name ->
     value (names may include noise scales `<name>__scale`; names left out are drawn) or a
     list of dicts, cycled over the restarts, repeats perturbed (`ParamSpace.inits_from`).
-    Other keyword options go to `FitConfig` (learning_rate, schedule, fd_step, ...).
+    `max_memory` (bytes or '30G'; default: the memory available) refuses a fit whose
+    estimate (`optimize.budget`) exceeds it. Other keyword options go to `FitConfig`
+    (learning_rate, schedule, fd_step, ...).
     """
     request = FitOptions(
         size=size,
@@ -262,6 +267,7 @@ def fit(
         progress=progress,
         threshold=threshold,
         init=init,
+        max_memory=max_memory,
         config_options=options,
     )
     return fit_with(program, target, request)
@@ -270,8 +276,12 @@ def fit(
 def fit_with(program, target, options: FitOptions) -> FitResult:
     """`fit` with its keywords gathered in `options`: check, compile, run, report."""
     _check_request(program, options)
+    # before the target is resized to a given size, else once it has its own
+    check_fit_memory(program, options.size, options)
     target = target_array(target, options.size, keep_alpha=program.output_size == 4)
     config = _fit_config(options, (target.shape[1], target.shape[0]))
+    if options.size is None:
+        check_fit_memory(program, config.size, options)
     progress = _Progress(options.progress, config)
     with interrupts.abandonable(_stop_note(options, "compiling the fit's step")):
         view, model = fit_model(program, config)
