@@ -56,6 +56,11 @@ class SmoothingError(DiraxError):
     """A smoothing request cannot work (σ <= 0, an unknown rule, rules for missing nodes)."""
 
 
+class LearnError(DiraxError):
+    """A learning run cannot start or resume (bad settings, a checkpoint from another program
+    or another trace layout)."""
+
+
 def warn_user(message: str, category: type[Warning]) -> None:
     """Warn, attributing the warning to the first stack frame outside the dirax package."""
     import os

@@ -15,6 +15,7 @@ from dirax.program import Program
 from dirax.scenes import SHADER_NAMES, scene
 from dirax.shaders.celtic_knot import celtic_knot
 from dirax.shaders.circle import circle
+from dirax.shaders.mandelbrot import mandelbrot
 from dirax.shaders.olympic_rings import olympic_rings
 from dirax.shaders.olympic_rings_5 import olympic_rings_5
 from dirax.shaders.rectangle import rectangle
@@ -35,6 +36,7 @@ BUILTINS: dict[str, Program] = {
     "tf_raymarch": tf_raymarch,
     "siggraph_logo": siggraph_logo,
     "rope": rope,
+    "mandelbrot": mandelbrot,
     **{name: scene(name) for name in SHADER_NAMES},
 }
 
@@ -60,6 +62,7 @@ __all__ = [
     "circle",
     "default_size",
     "get",
+    "mandelbrot",
     "olympic_rings",
     "olympic_rings_5",
     "rectangle",

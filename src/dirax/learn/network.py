@@ -1,0 +1,113 @@
+"""The image network of ch. 6 (§6.4.1, Fig. 6.3; spec §3.1) in Flax NNX, and capacity matching.
+
+Sits at the top of `dirax.learn`: it sees only arrays (B, H, W, N) -> (B, H', W', 3). Layers:
+
+    1      1x1  N -> K, linear, no bias                 (feature reduction)
+    2-4    1x1  K -> 48, 48 -> 48, 48 -> 48             LeakyReLU 0.2
+    5-9    3x3  48 -> 48, dilations 1, 2, 4, 8, 1       LeakyReLU 0.2
+    10-12  1x1  48 -> 48                                LeakyReLU 0.2
+    13     1x1  48 -> 3, linear                          (output)
+
+The 3x3 layers use VALID padding (spec §3.1 [C]), so the output is 2·MARGIN pixels smaller
+than the input on each axis: receptive field 1 + 2·(1+2+4+8+1) = 33, MARGIN = 16.
+
+Capacity matching (spec §3.2): only layers 1 and 2 depend on (N, K) and layer 1 has no bias,
+so  weights(N, K) = N·K + 48·K + const,  and a baseline with n_x inputs matches a model with
+N inputs at K = 48 when  K_x = round(48·(N + 48) / (n_x + 48)).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+WIDTH = 48
+DILATIONS = (1, 2, 4, 8, 1)
+MARGIN = sum(DILATIONS)  # pixels lost on each side by the VALID 3x3 stack
+RECEPTIVE_FIELD = 1 + 2 * MARGIN
+LEAK = 0.2
+
+
+def matched_width(n_target: int, n_baseline: int, width: int = WIDTH) -> int:
+    """K_x = round(w·(N + w) / (n_x + w)): the first-layer width that gives a baseline with
+    `n_baseline` input channels the weight count of a model with `n_target` inputs and K = w."""
+    return int(round(width * (n_target + width) / (n_baseline + width)))
+
+
+def _nnx():
+    from flax import nnx
+
+    return nnx
+
+
+def build_network(n_in: int, k: int, seed: int, width: int = WIDTH):
+    """The Fig. 6.3 network for `n_in` input channels and first-layer width `k`."""
+    nnx = _nnx()
+
+    class TraceNet(nnx.Module):
+        """Fig. 6.3: reduction, 3 1x1, 5 dilated 3x3, 3 1x1, output (13 convolutions)."""
+
+        def __init__(self, rngs):
+            self.reduce = nnx.Conv(n_in, k, (1, 1), use_bias=False, rngs=rngs)
+            self.head_in = nnx.List(
+                [nnx.Conv(c, width, (1, 1), rngs=rngs) for c in (k, width, width)]
+            )
+            self.dilated = nnx.List(
+                [
+                    nnx.Conv(width, width, (3, 3), padding="VALID", kernel_dilation=d, rngs=rngs)
+                    for d in DILATIONS
+                ]
+            )
+            self.head_out = nnx.List([nnx.Conv(width, width, (1, 1), rngs=rngs) for _ in range(3)])
+            self.out = nnx.Conv(width, 3, (1, 1), rngs=rngs)
+
+        def __call__(self, x):
+            x = self.reduce(x)
+            for layer in (*self.head_in, *self.dilated, *self.head_out):
+                x = nnx.leaky_relu(layer(x), LEAK)
+            return self.out(x)
+
+    return TraceNet(nnx.Rngs(seed))
+
+
+def conv_layers(model) -> list:
+    """The model's convolutions in order (13 for Fig. 6.3)."""
+    return [model.reduce, *model.head_in, *model.dilated, *model.head_out, model.out]
+
+
+def weight_count(model) -> int:
+    """Trainable weights (kernels and biases)."""
+    nnx = _nnx()
+    state = nnx.state(model, nnx.Param)
+    return int(sum(np.size(leaf) for leaf in _leaves(state)))
+
+
+def _leaves(tree) -> list:
+    import jax
+
+    return jax.tree_util.tree_leaves(tree)
+
+
+def state_arrays(model) -> dict[str, np.ndarray]:
+    """The model's parameters as a flat name -> array dict (for an npz checkpoint)."""
+    import jax
+
+    nnx = _nnx()
+    flat = jax.tree_util.tree_flatten_with_path(nnx.state(model, nnx.Param))[0]
+    return {jax.tree_util.keystr(path): np.asarray(leaf) for path, leaf in flat}
+
+
+def load_state_arrays(model, arrays: dict[str, np.ndarray]) -> None:
+    """Put `state_arrays` output back into `model` (same architecture); raises KeyError or
+    ValueError on a name or shape that does not fit."""
+    import jax
+
+    nnx = _nnx()
+    state = nnx.state(model, nnx.Param)
+    flat, treedef = jax.tree_util.tree_flatten_with_path(state)
+    leaves = []
+    for path, leaf in flat:
+        value = arrays[jax.tree_util.keystr(path)]
+        if value.shape != np.shape(leaf):
+            raise ValueError(f"{jax.tree_util.keystr(path)}: {value.shape} != {np.shape(leaf)}")
+        leaves.append(jax.numpy.asarray(value))
+    nnx.update(model, jax.tree_util.tree_unflatten(treedef, leaves))
