@@ -21,6 +21,7 @@ from dirax.cli import (
     fit,
     grad_map,
     info,
+    learn,
     listing,
     render,
     sequence,
@@ -31,7 +32,7 @@ from dirax.cli.args import EXIT_ERROR, EXIT_OK
 from dirax.errors import DiraxError
 
 # in the order `dirax --help` lists them
-COMMANDS = (listing, info, render, grad_map, fit, compare, export, view, sequence, smooth)
+COMMANDS = (listing, info, render, grad_map, fit, compare, export, view, sequence, smooth, learn)
 
 
 def build_parser() -> argparse.ArgumentParser:

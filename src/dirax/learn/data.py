@@ -89,7 +89,8 @@ class TileSource:
     def batch(self, split: Split, step: int, batch_size: int):
         """Step `step`'s batch: tile indices, raw features, offsets, references."""
         pick = self.rng(STREAM_BATCH, step).integers(0, len(split.cameras), batch_size)
-        raw, jitter = self.feature_tiles([split.cameras[i] for i in pick], self.rng(STREAM_JITTER, step))
+        cameras = [split.cameras[i] for i in pick]
+        raw, jitter = self.feature_tiles(cameras, self.rng(STREAM_JITTER, step))
         return raw, jitter, split.reference[pick]
 
     def fixed_inputs(self, split: Split, index: int):

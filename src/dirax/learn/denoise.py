@@ -22,8 +22,8 @@ from dirax.errors import LearnError
 from dirax.learn import checkpoint, report
 from dirax.learn.data import Split, TileSource
 from dirax.learn.features import FeatureLayout, program_layout, trace_layout
-from dirax.learn.metrics import scores
-from dirax.learn.network import WIDTH, matched_width, weight_count
+from dirax.learn.metrics import LPIPS_UNAVAILABLE, scores
+from dirax.learn.network import MARGIN, WIDTH, matched_width, weight_count
 from dirax.learn.train import (
     LEARNING_RATE,
     ModelRun,
@@ -57,9 +57,10 @@ class DenoiseConfig:
     def check(self) -> None:
         for name in ("steps", "size", "batch", "spp", "train_tiles", "val_tiles", "test_tiles"):
             if getattr(self, name) < 1:
-                raise LearnError(f"{name.replace('_', '-')} must be at least 1, got {getattr(self, name)}")
+                flag = "--" + name.replace("_", "-")
+                raise LearnError(f"{flag} must be at least 1, got {getattr(self, name)}")
         if self.eval_every < 1:
-            raise LearnError(f"eval-every must be at least 1, got {self.eval_every}")
+            raise LearnError(f"--eval-every must be at least 1, got {self.eval_every}")
         if self.features not in ("trace", "program"):
             raise LearnError(f"features must be 'trace' or 'program', got {self.features!r}")
 
@@ -95,9 +96,7 @@ def _fit_whitening(session: Session) -> None:
     from dirax.learn.whiten import fit_whitening
 
     split = session.splits["train"]
-    raw, _ = session.source.feature_tiles(
-        split.cameras[:WHITENING_TILES], session.source.rng(99)
-    )
+    raw, _ = session.source.feature_tiles(split.cameras[:WHITENING_TILES], session.source.rng(99))
     whitening = fit_whitening(raw, session.layout.fingerprint())
     whitening.save(session.out / WHITENING_FILE)
     session.layout.whitening = whitening
@@ -122,35 +121,43 @@ def start(program, out: Path, config: DenoiseConfig) -> Session:
             "or give another --out (nothing was overwritten)"
         )
     layout = _layout(program, config, out)
+    expected = _expected(program, layout, config)
+    loaded = checkpoint.load(out, expected) if config.resume else None  # refused before work
     source = TileSource(program, layout, config.size, config.spp, config.seed)
     widths = _widths(layout)
     names = ["trace", "rgb"] + (["rgbx"] if layout.aux else [])
     runs = {n: new_run(n, *widths[n], config.seed, config.learning_rate) for n in names}
     session = Session(program, layout, source, {}, runs, config, out)
-    expected = _expected(session)
-    loaded = checkpoint.load(out, expected) if config.resume else None
-    splits = {"train": (config.train_tiles, 0), "val": (config.val_tiles, 1), "test": (config.test_tiles, 2)}
-    session.splits = {k: source.split(n, i) for k, (n, i) in splits.items()}
+    counts = {"train": config.train_tiles, "val": config.val_tiles, "test": config.test_tiles}
+    session.splits = {k: source.split(n, i) for i, (k, n) in enumerate(counts.items())}
     _fit_whitening(session)
     if loaded is not None:
         _restore(session, *loaded)
     return session
 
 
-def _expected(session: Session) -> dict:
+def _expected(program, layout: FeatureLayout, config: DenoiseConfig) -> dict:
+    """What a checkpoint must have been trained on to be resumed by this run."""
     return {
-        "program": session.program.name,
-        "program_fingerprint": checkpoint.program_fingerprint(session.program),
-        "features": session.layout.kind,
-        "layout_fingerprint": session.layout.fingerprint(),
-        "size": session.config.size,
-        "widths": {n: list(r_k) for n, r_k in _widths(session.layout).items()},
+        "program": program.name,
+        "program_fingerprint": checkpoint.program_fingerprint(program),
+        "features": layout.kind,
+        "layout_fingerprint": layout.fingerprint(),
+        "size": config.size,
+        "widths": {n: list(r_k) for n, r_k in _widths(layout).items()},
     }
 
 
 def _restore(session: Session, meta: dict, arrays: dict) -> None:
     for name, run in session.runs.items():
-        part = {p: {k.split("/", 2)[2]: v for k, v in arrays.items() if k.startswith(f"{p}/{name}/")} for p in ("params", "best", "opt")}
+        part = {
+            prefix: {
+                key.split("/", 2)[2]: value
+                for key, value in arrays.items()
+                if key.startswith(f"{prefix}/{name}/")
+            }
+            for prefix in ("params", "best", "opt")
+        }
         restore(run, part["params"], part["best"], part["opt"])
         info = meta["models"][name]
         run.curve = [tuple(c) for c in info["curve"]]
@@ -164,10 +171,20 @@ def save(session: Session) -> None:
     arrays: dict[str, np.ndarray] = {}
     models = {}
     for name, run in session.runs.items():
-        for prefix, values in (("params", state_arrays(run.model)), ("best", run.best), ("opt", optimizer_arrays(run))):
+        parts = (
+            ("params", state_arrays(run.model)),
+            ("best", run.best),
+            ("opt", optimizer_arrays(run)),
+        )
+        for prefix, values in parts:
             arrays.update({f"{prefix}/{name}/{k}": v for k, v in values.items()})
         models[name] = {"curve": run.curve, "best_psnr": run.best_psnr, "best_step": run.best_step}
-    meta = {**_expected(session), "step": session.step, "seed": session.config.seed, "models": models}
+    meta = {
+        **_expected(session.program, session.layout, session.config),
+        "step": session.step,
+        "seed": session.config.seed,
+        "models": models,
+    }
     checkpoint.save(session.out, meta, arrays)
 
 
@@ -189,8 +206,12 @@ def train(session: Session, progress=None) -> None:
     if session.step == 0 and not any(r.curve for r in session.runs.values()):
         validate(session, val)
     while session.step < config.steps:
-        raw, jitter, target = session.source.batch(session.splits["train"], session.step, config.batch)
-        losses = {n: train_step(r, _inputs(session, n, raw, jitter), target) for n, r in session.runs.items()}
+        train_split = session.splits["train"]
+        raw, jitter, target = session.source.batch(train_split, session.step, config.batch)
+        losses = {
+            n: train_step(r, _inputs(session, n, raw, jitter), target)
+            for n, r in session.runs.items()
+        }
         session.step += 1
         if session.step % config.eval_every == 0 or session.step == config.steps:
             validate(session, val)
@@ -207,7 +228,7 @@ def evaluate(session: Session) -> tuple[dict, dict[str, np.ndarray]]:
 
     test = session.splits["test"]
     raw, jitter = session.source.fixed_inputs(test, 1)
-    noisy = session.layout.colour(raw)[:, 16:-16, 16:-16] if raw.shape[1] > test.reference.shape[1] else session.layout.colour(raw)
+    noisy = session.layout.colour(raw)[:, MARGIN:-MARGIN, MARGIN:-MARGIN]  # the output tile
     summary: dict = {"input": scores(noisy, test.reference)}
     panels = {"input": noisy[0], "reference": test.reference[0]}
     for name, run in session.runs.items():
@@ -239,7 +260,7 @@ def learn_denoise(program, out, config: DenoiseConfig, progress=None) -> dict:
         "features": session.layout.kind,
         "channels": session.layout.channels,
         "steps": session.step,
-        "lpips": "off: " + __import__("dirax.learn.metrics", fromlist=["x"]).LPIPS_UNAVAILABLE,
+        "lpips": f"off: {LPIPS_UNAVAILABLE}",
         "config": asdict(config),
     }
     report.write_summary(out, summary)

@@ -69,6 +69,12 @@ def build_network(n_in: int, k: int, seed: int, width: int = WIDTH):
     return TraceNet(nnx.Rngs(seed))
 
 
+def abstract_network(n_in: int, k: int, width: int = WIDTH):
+    """The network's structure without computing its initial weights (for counting them)."""
+    nnx = _nnx()
+    return nnx.eval_shape(lambda: build_network(n_in, k, 0, width))
+
+
 def conv_layers(model) -> list:
     """The model's convolutions in order (13 for Fig. 6.3)."""
     return [model.reduce, *model.head_in, *model.dilated, *model.head_out, model.out]

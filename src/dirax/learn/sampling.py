@@ -39,7 +39,8 @@ def jittered_graph(graph: Graph) -> Graph:
     def shifted(node: Node) -> Node | None:
         if node.op is not Op.AXIS:
             return None
-        return b.node(Op.ADD, b.leaf(Op.AXIS, node.arg), b.leaf(Op.INPUT, SHIFT_INPUT.format(node.arg)))
+        shift = b.leaf(Op.INPUT, SHIFT_INPUT.format(node.arg))
+        return b.node(Op.ADD, b.leaf(Op.AXIS, node.arg), shift)
 
     new = copy_into(b, graph, shifted)
     names = tuple(SHIFT_INPUT.format(a) for a in range(len(graph.axes)))

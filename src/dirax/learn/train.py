@@ -96,7 +96,10 @@ def load_optimizer_arrays(run: ModelRun, arrays: dict[str, np.ndarray]) -> None:
     leaves, treedef = jax.tree_util.tree_flatten(state)
     if len(leaves) != len(arrays):
         raise ValueError(f"optimizer state has {len(leaves)} arrays, checkpoint {len(arrays)}")
-    new = [jax.numpy.asarray(arrays[f"{i:04d}"], dtype=np.asarray(v).dtype) for i, v in enumerate(leaves)]
+    new = [
+        jax.numpy.asarray(arrays[f"{i:04d}"], dtype=np.asarray(v).dtype)
+        for i, v in enumerate(leaves)
+    ]
     nnx.update(run.optimizer, jax.tree_util.tree_unflatten(treedef, new))
 
 
