@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from dirax.learn.data import TileSource
-from dirax.learn.features import program_layout
+from dirax.learn.layout import program_layout
 from dirax.learn.network import MARGIN
 from dirax.learn.sampling import JitteredRenderer
 from dirax.shaders import mandelbrot

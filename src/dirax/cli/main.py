@@ -26,13 +26,27 @@ from dirax.cli import (
     render,
     sequence,
     smooth,
+    trace,
     view,
 )
 from dirax.cli.args import EXIT_ERROR, EXIT_OK
 from dirax.errors import DiraxError
 
 # in the order `dirax --help` lists them
-COMMANDS = (listing, info, render, grad_map, fit, compare, export, view, sequence, smooth, learn)
+COMMANDS = (
+    listing,
+    info,
+    render,
+    grad_map,
+    fit,
+    compare,
+    export,
+    view,
+    sequence,
+    smooth,
+    trace,
+    learn,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

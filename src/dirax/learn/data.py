@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dirax.learn.features import FeatureLayout
+from dirax.learn.layout import FeatureLayout
 from dirax.learn.network import MARGIN
 from dirax.learn.sampling import INPUT_SIGMA, Camera, JitteredRenderer
 

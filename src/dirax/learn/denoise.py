@@ -21,7 +21,7 @@ import numpy as np
 from dirax.errors import LearnError
 from dirax.learn import checkpoint, report
 from dirax.learn.data import Split, TileSource
-from dirax.learn.features import FeatureLayout, program_layout, trace_layout
+from dirax.learn.layout import FeatureLayout, program_layout, trace_layout
 from dirax.learn.metrics import LPIPS_UNAVAILABLE, scores
 from dirax.learn.network import MARGIN, WIDTH, matched_width, weight_count
 from dirax.learn.train import (
@@ -97,7 +97,7 @@ def _fit_whitening(session: Session) -> None:
 
     split = session.splits["train"]
     raw, _ = session.source.feature_tiles(split.cameras[:WHITENING_TILES], session.source.rng(99))
-    whitening = fit_whitening(raw, session.layout.fingerprint())
+    whitening = fit_whitening([raw], session.layout.fingerprint())
     whitening.save(session.out / WHITENING_FILE)
     session.layout.whitening = whitening
 
