@@ -21,7 +21,7 @@ import numpy as np
 
 from dirax.learn.layout import FeatureLayout
 from dirax.learn.network import MARGIN
-from dirax.learn.sampling import INPUT_SIGMA, Camera, JitteredRenderer
+from dirax.learn.sampling import INPUT_SIGMA, Camera, renderer
 
 CONSTANT_VARIANCE = 1e-4
 CONSTANT_SHARE = 0.05
@@ -51,8 +51,8 @@ class TileSource:
 
     def __init__(self, program, layout: FeatureLayout, size: int, spp: int, seed: int):
         self.program, self.layout, self.size, self.spp, self.seed = program, layout, size, spp, seed
-        self.colour = JitteredRenderer(program.graph, size, size)
-        self.features = JitteredRenderer(layout.graph, size + 2 * MARGIN, size + 2 * MARGIN)
+        self.colour = renderer(program.graph, size, size)
+        self.features = renderer(layout.graph, size + 2 * MARGIN, size + 2 * MARGIN)
 
     def rng(self, *stream: int) -> np.random.Generator:
         return np.random.default_rng([self.seed, *stream])

@@ -14,6 +14,7 @@ function is vmapped over a batch of (parameters, shifts), so one call renders a 
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,6 +28,7 @@ from dirax.ir.verify import verify
 
 SHIFT_INPUT = "__learn_shift{}"
 INPUT_SIGMA = 0.3  # px: the 1-SPP input's Gaussian jitter (spec §6, "σ = 0.3")
+BATCH = 4  # cameras per call of the compiled renderer
 TARGET_SIGMA = 0.3  # px: the reference uses the same kernel, so the net removes noise only
 
 
@@ -75,6 +77,7 @@ class JitteredRenderer:
     def __init__(self, graph: Graph, width: int, height: int):
         import jax
 
+        self.source = graph
         self.graph = jittered_graph(graph)
         self.width, self.height = width, height
         self.names = [p.name for p in graph.params]
@@ -96,12 +99,21 @@ class JitteredRenderer:
         return shift
 
     def render(self, cameras: list[Camera], jitter: np.ndarray) -> np.ndarray:
-        shifts = np.stack([self.pixel_centres(c.origin) for c in cameras]) + jitter
-        params = {
-            name: np.stack([np.asarray(c.params[name], np.float32).reshape(-1) for c in cameras])
-            for name in self.names
-        }
-        return np.asarray(self._batched(params, shifts.astype(np.float32)))
+        """(B, H, W, C): BATCH cameras per call, the last call padded, so that one compiled
+        function serves every batch size."""
+        outs = []
+        for i in range(0, len(cameras), BATCH):
+            part = list(cameras[i : i + BATCH])
+            shifts = np.stack([self.pixel_centres(c.origin) for c in part]) + jitter[i : i + BATCH]
+            n = len(part)
+            part += [part[-1]] * (BATCH - n)
+            shifts = np.concatenate([shifts, np.repeat(shifts[-1:], BATCH - n, axis=0)])
+            params = {
+                name: np.stack([np.asarray(c.params[name], np.float32).reshape(-1) for c in part])
+                for name in self.names
+            }
+            outs.append(np.asarray(self._batched(params, shifts.astype(np.float32)))[:n])
+        return np.concatenate(outs)
 
     def supersampled(self, cameras, spp: int, rng: np.random.Generator, sigma=TARGET_SIGMA):
         """The mean of `spp` jittered renders per camera: the reference image."""
@@ -110,3 +122,22 @@ class JitteredRenderer:
             jitter = sigma * rng.standard_normal((len(cameras), self.height, self.width, 2))
             acc += self.render(cameras, jitter)
         return (acc / spp).astype(np.float32)
+
+
+_RENDERERS: OrderedDict[tuple, JitteredRenderer] = OrderedDict()
+RENDERERS_KEPT = 8
+
+
+def renderer(graph: Graph, width: int, height: int) -> JitteredRenderer:
+    """A JitteredRenderer for `graph` at (width, height), compiled once per process: a resumed
+    run, or the three splits of one, reuse it. Keyed by the graph object (programs cache
+    their graphs), the last RENDERERS_KEPT kept."""
+    key = (id(graph), width, height)
+    hit = _RENDERERS.get(key)
+    if hit is not None and hit.source is graph:
+        _RENDERERS.move_to_end(key)
+        return hit
+    made = _RENDERERS[key] = JitteredRenderer(graph, width, height)
+    while len(_RENDERERS) > RENDERERS_KEPT:
+        _RENDERERS.popitem(last=False)
+    return made

@@ -74,9 +74,17 @@ def train_step(run: ModelRun, x: np.ndarray, y: np.ndarray) -> float:
     return float(_STEP(run.model, run.optimizer, x, y))
 
 
+_FORWARD = None
+
+
 def predict(model, x: np.ndarray, chunk: int = 4) -> np.ndarray:
-    """The model's output for a stack of inputs, `chunk` at a time."""
-    outs = [np.asarray(model(x[i : i + chunk])) for i in range(0, len(x), chunk)]
+    """The model's output for a stack of inputs, `chunk` at a time (one jitted forward)."""
+    global _FORWARD  # shared by every model, as _STEP
+    if _FORWARD is None:
+        from flax import nnx
+
+        _FORWARD = nnx.jit(lambda m, batch: m(batch))
+    outs = [np.asarray(_FORWARD(model, x[i : i + chunk])) for i in range(0, len(x), chunk)]
     return np.concatenate(outs)
 
 

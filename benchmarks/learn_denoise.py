@@ -1,0 +1,103 @@
+"""Tier B check B1 of spec ch. 6 §12: on mandelbrot denoising, the trace model beats the RGB
+baseline at equal weight counts by >= 0.5 dB PSNR on every seed.
+
+Runs `dirax.learn.denoise.learn_denoise` once per seed (each into OUT/seed_K) and writes
+OUT/b1.json: per seed the test PSNR / SSIM of input, rgb and trace, ΔPSNR, the MSE ratio, and
+whether the hard thresholds hold (ΔPSNR >= 0.5 dB on every seed and on average, MSE ratio
+<= 0.90, SSIM_trace >= SSIM_rgb, both models >= 3 dB over the 1-SPP input).
+
+    PYTHONPATH=src python benchmarks/learn_denoise.py --steps 600 --size 32 --seeds 0 1 2 \
+        --out out/bench_learn_denoise
+
+The spec's scale (64x64 tiles, 256 spp, 200 tiles, 3000 steps, 3 seeds) takes hours on 2 CPU
+cores; pass smaller values and say which in the results.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from dirax.learn.denoise import DenoiseConfig, learn_denoise
+from dirax.loader import load_program
+
+
+def one_seed(program, out: Path, args, seed: int) -> dict:
+    config = DenoiseConfig(
+        steps=args.steps,
+        size=args.size,
+        seed=seed,
+        batch=args.batch,
+        spp=args.spp,
+        train_tiles=args.train_tiles,
+        val_tiles=args.val_tiles,
+        test_tiles=args.test_tiles,
+        eval_every=max(1, args.steps // 10),
+        resume=(out / "checkpoint.npz").exists(),
+    )
+    t0 = time.time()
+    summary = learn_denoise(program, out, config)
+    trace, rgb, noisy = summary["trace"], summary["rgb"], summary["input"]
+    return {
+        "seed": seed,
+        "seconds": time.time() - t0,
+        "input": noisy,
+        "rgb": rgb,
+        "trace": trace,
+        "delta_psnr": trace["psnr"] - rgb["psnr"],
+        "mse_ratio": 10 ** (-(trace["psnr"] - rgb["psnr"]) / 10),
+    }
+
+
+def verdict(rows: list[dict]) -> dict:
+    deltas = [r["delta_psnr"] for r in rows]
+    return {
+        "mean_delta_psnr": float(np.mean(deltas)),
+        "every_seed_wins": all(d > 0 for d in deltas),
+        "hard_mean_delta_ge_0.5": float(np.mean(deltas)) >= 0.5,
+        "hard_every_seed_ge_0.5": all(d >= 0.5 for d in deltas),
+        "hard_mse_ratio_le_0.9": all(r["mse_ratio"] <= 0.9 for r in rows),
+        "hard_ssim_trace_ge_rgb": all(r["trace"]["ssim"] >= r["rgb"]["ssim"] for r in rows),
+        "sanity_both_3db_over_input": all(
+            min(r["trace"]["psnr"], r["rgb"]["psnr"]) - r["input"]["psnr"] >= 3.0 for r in rows
+        ),
+    }
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--shader", default="mandelbrot")
+    p.add_argument("--steps", type=int, default=600)
+    p.add_argument("--size", type=int, default=32)
+    p.add_argument("--batch", type=int, default=4)
+    p.add_argument("--spp", type=int, default=64)
+    p.add_argument("--train-tiles", type=int, default=64)
+    p.add_argument("--val-tiles", type=int, default=8)
+    p.add_argument("--test-tiles", type=int, default=8)
+    p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    p.add_argument("--out", default="out/bench_learn_denoise")
+    args = p.parse_args()
+    program = load_program(args.shader)
+    out = Path(args.out)
+    rows = []
+    for seed in args.seeds:
+        rows.append(one_seed(program, out / f"seed_{seed}", args, seed))
+        result = {"settings": vars(args), "seeds": rows, "verdict": verdict(rows)}
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "b1.json").write_text(json.dumps(result, indent=2) + "\n")
+        r = rows[-1]
+        print(
+            f"seed {seed}: input {r['input']['psnr']:.2f}  rgb {r['rgb']['psnr']:.2f}  "
+            f"trace {r['trace']['psnr']:.2f} dB  Δ {r['delta_psnr']:+.2f} dB  "
+            f"({r['seconds']:.0f} s)",
+            flush=True,
+        )
+    print(json.dumps(verdict(rows), indent=2))
+
+
+if __name__ == "__main__":
+    main()
