@@ -39,7 +39,7 @@ def test_output_is_three_channels_two_margins_smaller(small):
 
 
 def test_receptive_field_is_33():
-    model = build_network(1, 4, seed=1)
+    model = build_network(1, 4, seed=1, init=None)  # random taps: every tap is seen
     side = 2 * MARGIN + 1
     x = np.zeros((1, side + 2, side + 2, 1), np.float32)
     base = np.asarray(model(x))[0, 1, 1]

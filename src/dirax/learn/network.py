@@ -39,25 +39,45 @@ def _nnx():
     return nnx
 
 
-def build_network(n_in: int, k: int, seed: int, width: int = WIDTH):
-    """The Fig. 6.3 network for `n_in` input channels and first-layer width `k`."""
+def identity_init(key, shape, dtype=np.float32):
+    """ "Identity" initialisation (spec §3.1 [C]): a conv kernel (kh, kw, in, out) that copies
+    input channel i to output channel i through its centre tap, zero elsewhere; with layer 1
+    given the same, the first 3 input channels (the colour, which every layout puts first)
+    reach the first 3 features unchanged at the start of training."""
+    import jax.numpy as jnp
+
+    kh, kw, c_in, c_out = shape
+    kernel = np.zeros(shape, np.float32)
+    for i in range(min(c_in, c_out)):
+        kernel[kh // 2, kw // 2, i, i] = 1.0
+    return jnp.asarray(kernel, dtype)
+
+
+def build_network(n_in: int, k: int, seed: int, width: int = WIDTH, init=identity_init):
+    """The Fig. 6.3 network for `n_in` input channels and first-layer width `k`; every layer
+    but the output (Flax's default, Xavier-like) starts from `init` (None: Flax's default)."""
     nnx = _nnx()
+    kw = {} if init is None else {"kernel_init": init}
 
     class TraceNet(nnx.Module):
         """Fig. 6.3: reduction, 3 1x1, 5 dilated 3x3, 3 1x1, output (13 convolutions)."""
 
         def __init__(self, rngs):
-            self.reduce = nnx.Conv(n_in, k, (1, 1), use_bias=False, rngs=rngs)
+            self.reduce = nnx.Conv(n_in, k, (1, 1), use_bias=False, rngs=rngs, **kw)
             self.head_in = nnx.List(
-                [nnx.Conv(c, width, (1, 1), rngs=rngs) for c in (k, width, width)]
+                [nnx.Conv(c, width, (1, 1), rngs=rngs, **kw) for c in (k, width, width)]
             )
             self.dilated = nnx.List(
                 [
-                    nnx.Conv(width, width, (3, 3), padding="VALID", kernel_dilation=d, rngs=rngs)
+                    nnx.Conv(
+                        width, width, (3, 3), padding="VALID", kernel_dilation=d, rngs=rngs, **kw
+                    )
                     for d in DILATIONS
                 ]
             )
-            self.head_out = nnx.List([nnx.Conv(width, width, (1, 1), rngs=rngs) for _ in range(3)])
+            self.head_out = nnx.List(
+                [nnx.Conv(width, width, (1, 1), rngs=rngs, **kw) for _ in range(3)]
+            )
             self.out = nnx.Conv(width, 3, (1, 1), rngs=rngs)
 
         def __call__(self, x):

@@ -15,7 +15,7 @@ import numpy as np
 
 from dirax.learn.network import build_network, load_state_arrays, state_arrays
 
-LEARNING_RATE = 5e-4  # "Adam 1e-4 or a bit higher for short runs" (spec §12 B1)
+LEARNING_RATE = 1e-3  # "Adam 1e-4 or a bit higher for short runs" (spec §12 B1)
 
 
 @dataclass
