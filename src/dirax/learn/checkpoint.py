@@ -38,7 +38,8 @@ def save(folder: Path, meta: dict, arrays: dict[str, np.ndarray]) -> Path:
     """Write the checkpoint atomically (a crash mid-write keeps the previous one)."""
     path = folder / CHECKPOINT
     partial = folder / (CHECKPOINT + ".partial.npz")
-    np.savez(partial, __meta__=np.array(json.dumps({"format": FORMAT, **meta})), **arrays)
+    payload: dict[str, np.ndarray] = {"__meta__": np.array(json.dumps({"format": FORMAT, **meta}))}
+    np.savez(partial, **payload, **arrays)  # type: ignore[arg-type]
     os.replace(partial, path)
     return path
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -50,7 +51,7 @@ class FeatureLayout:
     rgb: tuple[int, ...]
     aux: tuple[int, ...] = ()
     descriptions: tuple[str, ...] = ()
-    whitening: object = field(default_factory=IdentityWhitening)
+    whitening: Any = field(default_factory=IdentityWhitening)
     # the fingerprint data fitted to this layout must carry ("" : computed from the graph)
     layout_id: str = ""
 
@@ -100,7 +101,7 @@ def program_layout(program) -> FeatureLayout:
     return FeatureLayout(graph, "program", tuple(range(min(3, n))), descriptions=("r", "g", "b"))
 
 
-def trace_layout(program, target: int | None = 200) -> tuple[FeatureLayout, object]:
+def trace_layout(program, target: int | None = 200) -> tuple[FeatureLayout, Any]:
     """The layout of `dx.trace(program, target)`: every kept intermediate, the program's RGB
     first (`TraceLayout.outputs` channels); the whitening is fitted later (`fit_whitening`).
     Returns the layout and the TracedProgram."""

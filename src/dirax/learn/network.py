@@ -59,7 +59,7 @@ def build_network(n_in: int, k: int, seed: int, width: int = WIDTH, init=identit
     nnx = _nnx()
     kw = {} if init is None else {"kernel_init": init}
 
-    class TraceNet(nnx.Module):
+    class TraceNet(nnx.Module):  # type: ignore[name-defined]
         """Fig. 6.3: reduction, 3 1x1, 5 dilated 3x3, 3 1x1, output (13 convolutions)."""
 
         def __init__(self, rngs):

@@ -34,7 +34,7 @@ def write_compare(folder: Path, images: dict[str, np.ndarray], scale: int = 1) -
     draw = ImageDraw.Draw(sheet)
     for i, (name, tile) in enumerate(zip(PANELS, tiles, strict=True)):
         img = Image.fromarray((tile * 255 + 0.5).astype(np.uint8)).resize(
-            (w * scale, h * scale), Image.NEAREST
+            (w * scale, h * scale), Image.Resampling.NEAREST
         )
         x = i * (w * scale + 4)
         sheet.paste(img, (x, label))
