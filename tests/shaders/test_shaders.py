@@ -50,6 +50,7 @@ def test_registry_names_every_builtin():
         "tf_raymarch",
         "siggraph_logo",
         "rope",
+        "mandelbrot",  # ch. 6 (dirax learn denoise)
         *SHADER_NAMES,  # the ch. 5 benchmark's base shaders (dirax.scenes)
     }
     for name, program in BUILTINS.items():
