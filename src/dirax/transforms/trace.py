@@ -17,8 +17,11 @@ post-order depth-first order of `Graph.nodes` (sources before users, determinist
                     + sdf(...), Def 16; the hit, normal and label are functions of the final
                     t, Def 17): every node only read through the loop's t / hit / invalid
                     (its unrolled iterations) is dropped; t, hit and the SDF re-traced at
-                    the final position stay. A Python loop (unrolled when traced, e.g. the
-                    Mandelbrot escape loop) is not such a loop: all iterations are kept
+                    the final position stay. A Python loop, unrolled when traced, is found
+                    by its carried variables (`python_loop_iterations`: runs of updates made
+                    on one source line, each reading the one before, feeding back) and
+                    classified by Defs 16-19; the Mandelbrot escape loop is not one (its z
+                    update reads z itself), so all its iterations are kept
     subsample       every n-th remaining intermediate, n = argmin |outputs + ceil(M / n) -
                     target| (ties: the smaller n; target 200), order preserved
 
@@ -51,6 +54,7 @@ from dirax.ir.graph import Graph, GraphRecord, copy_into
 from dirax.ir.node import GraphBuilder, Node, SourceLoc
 from dirax.ir.ops import DType, Op
 from dirax.ir.verify import verify
+from dirax.transforms.trace_loops import loop_iterations, python_loop_iterations, reached
 
 DEFAULT_TARGET = 200  # §6.3.2 (d): the subsampled trace length closest to 200
 FILLS = ("final", "zero")
@@ -192,39 +196,6 @@ def builtin_internals(graph: Graph) -> set[int]:
     return {i for i, c in call.items() if c and i not in read_outside}
 
 
-def _reached(roots, blocked: frozenset[int], cut_edge: tuple[int, int] | None = None) -> set:
-    """Ids of the nodes reached from `roots` going to sources, without expanding the nodes in
-    `blocked` (they are reached, their sources not through them) nor the edge `cut_edge`
-    (node id, source slot)."""
-    seen: set[int] = set()
-    stack = list(roots)
-    while stack:
-        node = stack.pop()
-        if node.id in seen:
-            continue
-        seen.add(node.id)
-        if node.id in blocked:
-            continue
-        for slot, s in enumerate(node.src):
-            if cut_edge is not None and (node.id, slot) == cut_edge:
-                continue
-            if s.id not in seen:
-                stack.append(s)
-    return seen
-
-
-def loop_iterations(graph: Graph) -> set[int]:
-    """Ids of the unrolled iterations of the graph's iterative-improvement loops (its
-    `dx.raymarch` records): the nodes read only through a loop's t, hit or invalid."""
-    loops = graph.record.loops
-    if not loops:
-        return set()
-    cuts = [n for loop in loops for n in (loop.t, loop.hit, loop.invalid)]
-    outside = _reached(graph.outputs, frozenset(n.id for n in cuts))
-    below = _reached(cuts, frozenset()) - {n.id for n in cuts}
-    return below - outside
-
-
 def _subsample_stride(outputs: int, pool: int, target: int | None) -> int:
     """n = argmin_n |outputs + ceil(pool / n) - target| (the smaller n on ties)."""
     if target is None or pool == 0:
@@ -263,7 +234,7 @@ def trace_layout(graph: Graph, options: TraceOptions | None = None) -> TraceLayo
     stages.append(("without built-in internals", len(outputs) + len(nodes)))
     nodes = _without_affine(nodes, output_ids)
     stages.append(("without constant offsets and scalings", len(outputs) + len(nodes)))
-    iterations = loop_iterations(graph)
+    iterations = loop_iterations(graph) | python_loop_iterations(graph)
     nodes = [n for n in nodes if n.id not in iterations]
     stages.append(("last iteration of iterative-improvement loops", len(outputs) + len(nodes)))
     if not nodes:
@@ -292,8 +263,8 @@ def branch_masks(graph: Graph, wanted: set[int]) -> dict[int, list[tuple[Node, b
         if node.op is not Op.SELECT:
             continue
         for slot, taken in ((1, True), (2, False)):
-            outside = _reached(graph.outputs, frozenset(), (node.id, slot))
-            for i in _reached([node.src[slot]], frozenset()) - outside:
+            outside = reached(graph.outputs, frozenset(), (node.id, slot))
+            for i in reached([node.src[slot]], frozenset()) - outside:
                 if i in masks:
                     masks[i].append((node.src[0], taken))
     return masks
