@@ -17,6 +17,7 @@ from dirax.learn.network import (
     state_arrays,
     weight_count,
 )
+from dirax.learn.train import predict
 
 
 @pytest.fixture(scope="module")
@@ -42,11 +43,12 @@ def test_receptive_field_is_33():
     model = build_network(1, 4, seed=1, init=None)  # random taps: every tap is seen
     side = 2 * MARGIN + 1
     x = np.zeros((1, side + 2, side + 2, 1), np.float32)
-    base = np.asarray(model(x))[0, 1, 1]
-    x[0, 0, 0, 0] = 1.0  # just outside the window of output pixel (1, 1)
-    assert np.allclose(np.asarray(model(x))[0, 1, 1], base)
-    x[0, 0, 0, 0], x[0, 1, 1, 0] = 0.0, 1.0  # the window's corner
-    assert not np.allclose(np.asarray(model(x))[0, 1, 1], base)
+    outside, corner = x.copy(), x.copy()
+    outside[0, 0, 0, 0] = 1.0  # just outside the window of output pixel (1, 1)
+    corner[0, 1, 1, 0] = 1.0  # the window's corner
+    out = predict(model, np.concatenate([x, outside, corner]))[:, 1, 1]
+    assert np.allclose(out[1], out[0])
+    assert not np.allclose(out[2], out[0])
 
 
 @pytest.mark.parametrize(("n_trace", "n_x"), [(202, 5), (400, 5), (60, 9)])
