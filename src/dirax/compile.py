@@ -49,8 +49,9 @@ from dirax.transforms.reverse import field_outputs
 from dirax.transforms.smooth import SmoothOptions, smooth_transform
 from dirax.transforms.trace import TraceOptions, trace_features
 
-# transform name -> IR -> IR function; later transforms (trace) add entries
-TRANSFORMS = {
+# transform name -> IR -> IR function (with its options as second argument, for those named in
+# TRANSFORM_OPTIONS)
+TRANSFORMS: dict[str, Callable[..., Graph]] = {
     "ad": ad_transform,
     "adelta": adelta_transform,
     "smooth": smooth_transform,
@@ -104,6 +105,7 @@ class Pass:
 
 def _transform(graph: Graph, options: CompileOptions) -> Graph:
     name = options.transform
+    assert name is not None, "the transform pass runs only when a transform is named"
     if name in TRANSFORM_OPTIONS:
         return TRANSFORMS[name](graph, getattr(options, TRANSFORM_OPTIONS[name]))
     return TRANSFORMS[name](graph)
@@ -117,6 +119,7 @@ def _transform_settings(options: CompileOptions) -> object:
 def _fields(graph: Graph, options: CompileOptions) -> Graph:
     if options.fields == ALL_FIELDS:
         return field_outputs(graph)
+    assert isinstance(options.fields, tuple), "the fields pass runs only when fields are chosen"
     return field_outputs(graph, [i % len(graph.outputs) for i in options.fields])
 
 
@@ -252,7 +255,9 @@ def _run_pipeline(graph: Graph, options: CompileOptions, dump, fetch) -> tuple[t
     for step in PIPELINE:
         if not step.applies(options):
             continue
-        name = options.transform if step.name == "transform" else step.name
+        name = step.name
+        if step.name == "transform" and options.transform is not None:
+            name = options.transform  # the transform pass runs under its own name
         key = (*key, (name, step.settings(options)))
 
         def build(step=step, source=graph):
@@ -374,20 +379,9 @@ def lower_region(graph: Graph, region_shape, cache: CompileCache | None = None):
     cache = CACHE if cache is None else cache
 
     def build():
-        import jax
-        import jax.numpy as jnp
+        from dirax.backends.jax.dense import lower_region as lower_jax_region
 
-        from dirax.backends.common import check_supported
-        from dirax.backends.jax.dense import region_values
-        from dirax.backends.jax.lowering import SUPPORTED
-
-        check_supported(graph, SUPPORTED, "jax")
-        shape = tuple(region_shape)
-
-        def run(params, origin, seed):
-            return jnp.stack(region_values(graph, shape, origin, params, {}, seed))
-
-        return jax.jit(run)
+        return lower_jax_region(graph, region_shape)
 
     fn = cache.build("lower", build)
     _REGION_FUNCTIONS[key] = (graph, fn)

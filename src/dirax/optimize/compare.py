@@ -39,11 +39,11 @@ from pathlib import Path
 import numpy as np
 
 from dirax.errors import DiraxError, FitError
-from dirax.optimize import report
-from dirax.optimize.baselines import BASELINES, Variant, run_baseline, variants
+from dirax.optimize import report, rundir
+from dirax.optimize.baselines import BASELINES, BaselineResult, Variant, run_baseline, variants
 from dirax.optimize.baselines import write_outputs as write_baseline_outputs
 from dirax.optimize.fit import FitConfig, Objective, fit_model, initial_state, psnr_of_mse, run_loop
-from dirax.optimize.session import FitInterrupted, fit, target_array
+from dirax.optimize.session import FitInterrupted, FitResult, fit, target_array
 from dirax.optimize.space import ParamSpace
 
 LABELS = {
@@ -67,7 +67,7 @@ class MethodRun:
 
     name: str
     variant: str
-    result: object  # FitResult or BaselineResult
+    result: FitResult | BaselineResult
     times: np.ndarray
     errors: np.ndarray
     total: np.ndarray  # seconds each restart ran
@@ -91,14 +91,19 @@ class MethodRun:
             "method": self.name,
             "label": self.label,
             "variant": self.variant,
-            "best_mse": self.best_error,
-            "psnr_db": psnr_of_mse(self.best_error),
+            # a method whose every restart failed has no finite error: JSON null, not NaN/inf
+            "best_mse": finite_or_none(self.best_error),
+            "psnr_db": finite_or_none(psnr_of_mse(self.best_error)),
             "best_mse_clean_render": getattr(self.result, "mse_1spp", self.result.mse),
             "iterations_per_second": self.iterations_per_second,
             "restart_seconds": [float(t) for t in self.total],
             "success": self.result.success,
             "variants": self.tried,
         }
+
+
+def finite_or_none(value: float) -> float | None:
+    return float(value) if math.isfinite(value) else None
 
 
 @dataclass
@@ -204,7 +209,8 @@ def compare(
     size = (target.shape[1], target.shape[0])
     half_rv, half_plain = (_half_parameters(program, size, rv) for rv in (True, False))
     plan = [v for name in names for v in variants(name, quick, half_rv, half_plain)]
-    settings = {"restarts": restarts, "iters": iters, "seed": seed, "quick": quick}
+    settings: dict[str, object] = {"restarts": restarts, "iters": iters, "seed": seed}
+    settings["quick"] = quick
     settings |= {"budget_factor": float(budget_factor), "methods": list(names)}
     settings["variants"] = {n: sum(v.method == n for v in plan) for n in names}
     runner = _Runner(program, target, size, restarts, iters, seed, budget_factor, progress)
@@ -227,6 +233,7 @@ def compare(
             write_outputs(out, result)
         where = f"; the methods finished so far are in {out}" if result and out else ""
         raise CompareInterrupted(f"compare interrupted{where}") from None
+    assert result is not None, "ours always runs, so the plan is never empty"
     if out is not None:
         result.files = write_outputs(out, result)
     return result
@@ -251,7 +258,7 @@ def _keep(runs: dict, variant: Variant, outcome) -> MethodRun:
     SPSA*: "the minimum error across all restarts", §3.4.1)."""
     times, errors, total = _tables(outcome)
     candidate = MethodRun(variant.method, variant.label, outcome, times, errors, total)
-    entry = {"variant": variant.label, "best_mse": candidate.best_error}
+    entry = {"variant": variant.label, "best_mse": finite_or_none(candidate.best_error)}
     entry |= {"succeeded": outcome.success["succeeded"], "seconds": float(total.sum())}
     if variant.options.get("method") == "spsa":
         entry["iters"] = outcome.config.iters
@@ -380,6 +387,7 @@ def markdown_table(result: CompareResult) -> str:
 def write_outputs(out_dir, result: CompareResult) -> dict[str, Path]:
     """table.md, convergence.png, compare.json and one folder per method into `out_dir`."""
     out = Path(out_dir)
+    rundir.before_write(out)  # a --force claim on `out`: the earlier run goes now
     out.mkdir(parents=True, exist_ok=True)
     files = {name: out / name for name in ("table.md", "convergence.png", "compare.json")}
     for name, run in result.runs.items():
@@ -389,9 +397,7 @@ def write_outputs(out_dir, result: CompareResult) -> dict[str, Path]:
         else:
             report.write_outputs(folder, run.result)
         files[name] = folder
-    tmp = files["table.md"].with_name("table.md.tmp")
-    tmp.write_text(markdown_table(result), encoding="utf-8")
-    tmp.replace(files["table.md"])  # atomic, as report's files
+    rundir.write_text(files["table.md"], markdown_table(result))  # atomic, as report's files
     runs = {
         f"{run.label} {run.variant}".strip() if run.name in ("fd", "spsa") else run.label: (
             run.times,

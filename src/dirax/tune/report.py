@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dirax.optimize import rundir
 from dirax.tune import truth as T
 from dirax.tune.variants import RULES, save_variant, shares
 
@@ -69,6 +70,7 @@ def _search_json(search, config) -> dict | None:
 
 def write_reports(result, evaluator, out: Path, image_spp: int = T.IMAGE_SPP) -> dict:
     """Write every report of a tuning run under `out`; returns name -> path."""
+    rundir.before_write(out)  # a --force claim on `out`: the earlier run goes now
     files: dict[str, Path] = {}
     meta = {"scene": result.scene, "sigma": result.sigma, "size": list(result.size)}
     names = []
@@ -261,7 +263,10 @@ def plot_strip(result, evaluator, path: Path, image_spp: int) -> Path:
     truth = evaluator.truth_image(image_spp)
     ours = result.pick(STRIP_MAX_TIME) if result.front else None
     ss = equal_time_samples(result, ours.time if ours else 1.0)
-    panels = [("no AA", evaluator.image(None), 1.0, 1.0)]
+    # (title, image, error, seconds); the ground truth has neither
+    panels: list[tuple[str, np.ndarray, float | None, float | None]] = [
+        ("no AA", evaluator.image(None), 1.0, 1.0)
+    ]
     if ours is not None:
         panels.append(("ours", evaluator.image(ours.variant), ours.error, ours.time))
     if ss is not None:
