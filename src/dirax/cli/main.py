@@ -34,6 +34,7 @@ from dirax.cli import (
     fit,
     grad_map,
     info,
+    learn,
     listing,
     render,
     sequence,
@@ -60,6 +61,7 @@ COMMANDS = (
     smooth,
     trace,
     synth,
+    learn,
 )
 
 # commands that may end at once inside an abandonable phase: `fit` alone. compare and
