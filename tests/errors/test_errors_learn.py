@@ -61,13 +61,24 @@ def test_checkpoint_of_another_tile_size_is_refused(tmp_path, capsys):
 def test_a_folder_with_a_run_is_not_overwritten(tmp_path, capsys):
     saved = _fake_checkpoint(tmp_path / "run", mandelbrot, DenoiseConfig(size=8))
     assert _denoise("mandelbrot", tmp_path / "run") == 2
-    assert "pass --resume" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "already holds" in err and "dirax learn does not overwrite it" in err
+    assert f"continue it with --resume {tmp_path / 'run'}" in err and "--force" in err
     assert (tmp_path / "run" / checkpoint.CHECKPOINT).read_bytes() == saved
 
 
 def test_resume_without_a_checkpoint(tmp_path, capsys):
+    (tmp_path / "empty").mkdir()
     assert _denoise("mandelbrot", tmp_path / "empty", "--resume") == 2
     assert "no checkpoint" in capsys.readouterr().err
+    assert list((tmp_path / "empty").iterdir()) == []
+
+
+def test_resume_without_a_folder(tmp_path, capsys):
+    assert _denoise("mandelbrot", tmp_path / "none", "--resume") == 2
+    err = capsys.readouterr().err
+    assert "there is no such folder" in err and "start a new run with --out" in err
+    assert not (tmp_path / "none").exists()
 
 
 def test_a_file_that_is_not_a_checkpoint(tmp_path, capsys):

@@ -40,7 +40,8 @@ EARLIER = {
 
 
 def make_run(folder, kind):
-    for name, data in (SYNTH_RUN if kind == "synth-fit" else EARLIER[kind]).items():
+    runs = {"synth-fit": SYNTH_RUN, "learn": LEARN_RUN}
+    for name, data in runs.get(kind, EARLIER.get(kind, {})).items():
         path = folder / name
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_bytes(data)
@@ -305,3 +306,83 @@ def test_synth_fit_force_replaces_a_fit(capsys, tmp_path, sound, target):
     assert f"--resume {folder}" in refused(capsys, synth_fit(sound, folder))
     err = refused(capsys, command("fit", target, folder))
     assert "a synth-fit run" in err and "--resume" not in err
+
+
+# --- dirax learn denoise: the same run folders --------------------------------------------------
+
+# what a learn run leaves behind (kept out of EARLIER, as SYNTH_RUN)
+LEARN_RUN = {
+    "checkpoint.npz": b"PK fake",
+    "whitening.npz": b"PK fake",
+    "summary.json": b"{}",
+    "compare.png": b"png",
+    "curves.png": b"png",
+}
+
+
+def learn(folder, *extra):
+    argv = ["learn", "denoise", "mandelbrot", "--size", "8", "--steps", "2"]
+    return [*argv, "--out", str(folder), *extra]
+
+
+@pytest.fixture
+def no_learning(monkeypatch):
+    """The training replaced by a failing stub: a refusal must come before any render."""
+    import dirax.learn.denoise as denoise
+
+    def never(*args, **kwargs):
+        raise AssertionError("the learn run started")
+
+    monkeypatch.setattr(denoise, "learn_denoise", never)
+
+
+@pytest.mark.parametrize("earlier", ["fit", "interrupted fit", "learn", "synth-fit", "compare"])
+def test_learn_refuses_a_folder_holding_a_run(capsys, tmp_path, no_learning, earlier):
+    folder = tmp_path / "run"
+    before = make_run(folder, earlier)
+    err = refused(capsys, learn(folder))
+    assert f"--out {folder} already holds" in err and "dirax learn does not overwrite" in err
+    assert "--force" in err and "another --out folder" in err
+    # --resume where learn can continue the folder: its own run, or a checkpoint alone
+    assert (f"--resume {folder}" in err) == (earlier in ("learn", "interrupted fit"))
+    assert snapshot(folder) == before
+
+
+def test_a_learn_run_is_told_apart_from_a_fit(capsys, tmp_path, target):
+    folder = tmp_path / "run"
+    before = make_run(folder, "learn")
+    assert rundir.run_kind(folder).command == "learn"
+    err = refused(capsys, command("fit", target, folder))
+    assert "a learn run" in err and "--resume" not in err and "--force" in err
+    assert snapshot(folder) == before
+
+
+def test_learn_refuses_an_out_that_is_a_file(capsys, tmp_path, no_learning):
+    path = tmp_path / "taken"
+    path.write_text("mine")
+    assert "it is a file, not a folder" in refused(capsys, learn(path))
+    assert path.read_text() == "mine"
+
+
+def test_learn_force_keeps_the_old_run_when_it_stops_before_writing(capsys, tmp_path, no_learning):
+    folder = tmp_path / "run"
+    before = make_run(folder, "fit")
+    with pytest.raises(AssertionError, match="the learn run started"):
+        main([*learn(folder), "--force"])
+    assert snapshot(folder) == before
+    assert not list(folder.glob(rundir.ASIDE_PREFIX + "*"))
+
+
+def test_learn_force_replaces_at_the_first_write(tmp_path):
+    """The learn writers go through rundir: the first file of a --force run moves the old
+    run's entries out, and they are gone once it is complete."""
+    from dirax.learn import report
+
+    folder = tmp_path / "run"
+    make_run(folder, "fit")
+    with rundir.claim(folder, "learn", force=True):
+        assert (folder / "params.json").is_file()  # nothing moved at the claim
+        report.write_summary(folder, {"trace": {"psnr": 1.0}})
+    left = snapshot(folder)
+    assert set(left) == {"summary.json", "notes.txt"}
+    assert b'"trace"' in left["summary.json"]

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from dirax.cli.args import SHADER_HELP, check_seed
 from dirax.loader import load_program
+from dirax.optimize import rundir
 
 
 def _progress(total: int, start: int):
@@ -50,7 +51,11 @@ def cmd_denoise(args, out) -> int:
         target=args.target,
         resume=args.resume,
     )
-    summary = learn_denoise(program, folder, config, _progress(args.steps, 0))
+    config.check()  # bad settings are refused before the folder is claimed (or made)
+    # checked before any rendering or compiling: a folder holding another run, a file, no
+    # write access; with --force the old run goes only once this one writes its first file
+    with rundir.claim(folder, "learn", force=args.force, resume=bool(args.resume)):
+        summary = learn_denoise(program, folder, config, _progress(args.steps, 0))
     for name in ("input", "rgb", "rgbx", "trace"):
         entry = summary[name]
         extra = f" ({entry['weights']} weights, K={entry['k']})" if "weights" in entry else ""
@@ -77,7 +82,9 @@ def add_parser(sub) -> None:
         help="denoise 1-sample-per-pixel renders",
         description="Inputs: 1 sample per pixel with Gaussian jitter (σ 0.3 px); targets: "
         "--spp samples per pixel. Writes summary.json, compare.png (input | RGB | RGBx | "
-        "trace | reference), curves.png (validation PSNR) and checkpoint.npz to --out.",
+        "trace | reference), curves.png (validation PSNR), whitening.npz and checkpoint.npz to "
+        "--out. A folder that holds an earlier run is refused (--resume continues a learn run, "
+        "--force replaces it).",
     )
     d.add_argument("shader", metavar="SHADER", help=SHADER_HELP)
     d.add_argument("--steps", type=int, default=400, help="training steps (default 400)")
@@ -85,6 +92,7 @@ def add_parser(sub) -> None:
     d.add_argument("--seed", type=int, default=0, help="seed of cameras, jitter, weights")
     d.add_argument("--out", help="output folder (default out/SHADER_denoise)")
     d.add_argument("--resume", action="store_true", help="continue the run in --out")
+    d.add_argument("--force", action="store_true", help=rundir.FORCE_HELP)
     d.add_argument("--batch", type=int, default=4, help="tiles per step (default 4)")
     d.add_argument("--spp", type=int, default=64, help="reference samples per pixel (default 64)")
     d.add_argument("--train-tiles", type=int, default=64, help="training tiles (default 64)")

@@ -12,12 +12,12 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from pathlib import Path
 
 import numpy as np
 
 from dirax.errors import LearnError
+from dirax.optimize import rundir
 
 CHECKPOINT = "checkpoint.npz"
 FORMAT = 1
@@ -35,13 +35,13 @@ def program_fingerprint(program) -> str:
 
 
 def save(folder: Path, meta: dict, arrays: dict[str, np.ndarray]) -> Path:
-    """Write the checkpoint atomically (a crash mid-write keeps the previous one)."""
-    path = folder / CHECKPOINT
-    partial = folder / (CHECKPOINT + ".partial.npz")
+    """Write the checkpoint through `rundir.atomic_write` (a crash mid-write keeps the previous
+    one; the first write of a --force run replaces the earlier run only now)."""
     payload: dict[str, np.ndarray] = {"__meta__": np.array(json.dumps({"format": FORMAT, **meta}))}
-    np.savez(partial, **payload, **arrays)  # type: ignore[arg-type]
-    os.replace(partial, path)
-    return path
+    return rundir.atomic_write(
+        folder / CHECKPOINT,
+        lambda handle: np.savez(handle, **payload, **arrays),  # type: ignore[arg-type]
+    )
 
 
 def load(folder: Path, expected: dict) -> tuple[dict, dict[str, np.ndarray]]:

@@ -33,6 +33,7 @@ from dirax.learn.train import (
     restore,
     train_step,
 )
+from dirax.optimize import rundir
 
 WHITENING_TILES = 8
 WHITENING_FILE = "whitening.npz"
@@ -98,7 +99,7 @@ def _fit_whitening(session: Session) -> None:
     split = session.splits["train"]
     raw, _ = session.source.feature_tiles(split.cameras[:WHITENING_TILES], session.source.rng(99))
     whitening = fit_whitening([raw], session.layout.fingerprint())
-    whitening.save(session.out / WHITENING_FILE)
+    rundir.atomic_write(session.out / WHITENING_FILE, whitening.save)
     session.layout.whitening = whitening
 
 
@@ -113,13 +114,10 @@ def _widths(layout: FeatureLayout) -> dict[str, tuple[int, int]]:
 
 
 def start(program, out: Path, config: DenoiseConfig) -> Session:
+    """The run's session; `out` is checked by the caller (`dirax.cli.learn` claims it with
+    `rundir.claim`: no earlier run there unless --resume or --force)."""
     config.check()
-    out.mkdir(parents=True, exist_ok=True)
-    if (out / checkpoint.CHECKPOINT).exists() and not config.resume:
-        raise LearnError(
-            f"{str(out)!r} holds a checkpoint of an earlier run; pass --resume to continue it, "
-            "or give another --out (nothing was overwritten)"
-        )
+    out.mkdir(parents=True, exist_ok=True)  # (a --force run's old files go at its first write)
     layout = _layout(program, config, out)
     expected = _expected(program, layout, config)
     loaded = checkpoint.load(out, expected) if config.resume else None  # refused before work

@@ -3,7 +3,8 @@
 Sits at the end of `dirax.learn`. compare.png shows one test tile as
 input | RGB | RGBx | trace | reference (each labelled), curves.png the validation PSNR of
 each model against the step. Images are clipped to [0, 1] and written as 8-bit sRGB values,
-as the program outputs them (no colour conversion).
+as the program outputs them (no colour conversion). Every file is written through
+`dirax.optimize.rundir` (atomic; a `--force` run replaces the earlier one only here).
 """
 
 from __future__ import annotations
@@ -13,13 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
+from dirax.optimize import rundir
+
 PANELS = ("input", "rgb", "rgbx", "trace", "reference")
 
 
 def write_summary(folder: Path, summary: dict) -> Path:
-    path = folder / "summary.json"
-    path.write_text(json.dumps(summary, indent=2) + "\n")
-    return path
+    return rundir.write_text(folder / "summary.json", json.dumps(summary, indent=2) + "\n")
 
 
 def write_compare(folder: Path, images: dict[str, np.ndarray], scale: int = 1) -> Path:
@@ -39,9 +40,7 @@ def write_compare(folder: Path, images: dict[str, np.ndarray], scale: int = 1) -
         x = i * (w * scale + 4)
         sheet.paste(img, (x, label))
         draw.text((x + 2, 1), name, fill=(0, 0, 0))
-    path = folder / "compare.png"
-    sheet.save(path)
-    return path
+    return rundir.atomic_write(folder / "compare.png", lambda handle: sheet.save(handle, "PNG"))
 
 
 def write_curves(folder: Path, curves: dict[str, list], input_psnr: float) -> Path:
@@ -61,7 +60,9 @@ def write_curves(folder: Path, curves: dict[str, list], input_psnr: float) -> Pa
     ax.legend()
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    path = folder / "curves.png"
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    try:
+        return rundir.atomic_write(
+            folder / "curves.png", lambda handle: fig.savefig(handle, format="png", dpi=100)
+        )
+    finally:
+        plt.close(fig)

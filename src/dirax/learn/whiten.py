@@ -74,18 +74,25 @@ class Whitening:
         return np.where(np.isnan(raw), low, out).astype(np.float32)  # NaN -> the low end
 
     def save(self, path) -> None:
-        """Write a small .npz (the arrays, the fingerprint, the constants used)."""
+        """Write a small .npz (the arrays, the fingerprint, the constants used) to a path or an
+        open binary file (`rundir.atomic_write` passes one)."""
+        if hasattr(path, "write"):
+            self._write(path)
+            return
         with open(path, "wb") as f:
-            np.savez(
-                f,
-                format=np.array(FORMAT),
-                fingerprint=np.array(self.fingerprint),
-                lo=self.lo,
-                hi=self.hi,
-                scale=self.scale,
-                bias=self.bias,
-                discrete=self.discrete,
-            )
+            self._write(f)
+
+    def _write(self, f) -> None:
+        np.savez(
+            f,
+            format=np.array(FORMAT),
+            fingerprint=np.array(self.fingerprint),
+            lo=self.lo,
+            hi=self.hi,
+            scale=self.scale,
+            bias=self.bias,
+            discrete=self.discrete,
+        )
 
 
 def _channel_range(

@@ -1,13 +1,13 @@
-"""Run folders: the --out folder of a fit, compare, fit-sequence, smooth --tune or synth-fit
-run, claimed before the work starts and written atomically, so that no run overwrites another
-by accident.
+"""Run folders: the --out folder of a fit, compare, fit-sequence, smooth --tune, synth-fit or
+learn run, claimed before the work starts and written atomically, so that no run overwrites
+another by accident.
 
 Sits in the applications layer (`dirax.optimize`), below the commands of `dirax.cli` that take
 --out (each wraps its run in `claim`) and beside the writers of run files (`checkpoint`,
-`report`, `compare`, `sequence`, `dirax.tune.report`, `dirax.audio.report` and
-`dirax.audio.procedure`'s checkpoint), which call `before_write` before their
-first file and write through `atomic_write`. A later command that writes a run folder adds a
-`RunKind` to `RUN_KINDS` and does the same.
+`report`, `compare`, `sequence`, `dirax.tune.report`, `dirax.audio.report`,
+`dirax.audio.procedure`'s checkpoint, and `dirax.learn`'s checkpoint, whitening and report),
+which call `before_write` before their first file and write through `atomic_write`. A later
+command that writes a run folder adds a `RunKind` to `RUN_KINDS` and does the same.
 
 What `claim(folder, command, force=, resume=)` checks before any work (each a `OutputError`
 naming the path, so the CLI prints `dirax: error: ...` and exits 2):
@@ -103,6 +103,10 @@ SYNTH_FIT_FILES = (
     "summary.json",
 )
 
+# what `dirax learn denoise` writes (`learn.report`, `learn.checkpoint.save`, the whitening of
+# `learn.denoise`)
+LEARN_FILES = ("checkpoint.npz", "whitening.npz", "summary.json", "compare.png", "curves.png")
+
 RUN_KINDS = (
     RunKind(
         "compare",
@@ -121,6 +125,16 @@ RUN_KINDS = (
         "a smooth --tune run",
         ("front.json", "variant_[0-9]*.json"),
         ("front.json", "rules.md", "pareto.png", "strip.png", "variant_[0-9]*.json"),
+    ),
+    # before "fit": both write checkpoint.npz and summary.json; the whitening and the validation
+    # curves are learn's alone (an interrupted colour-only run, a checkpoint alone, is not told
+    # apart: --resume checks whose checkpoint it is)
+    RunKind(
+        "learn",
+        "a learn run",
+        ("whitening.npz", "curves.png"),
+        LEARN_FILES,
+        resumable="checkpoint.npz",
     ),
     # before "fit": both write checkpoint.npz, params.json and summary.json; a synth fit's
     # sounds and spectrograms tell it apart (an interrupted one, a checkpoint alone, does not)
@@ -433,6 +447,7 @@ __all__ = [
     "ASIDE_PREFIX",
     "COMPARE_METHODS",
     "FIT_FILES",
+    "LEARN_FILES",
     "RUN_KINDS",
     "SYNTH_FIT_FILES",
     "RunKind",
