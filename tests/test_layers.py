@@ -93,8 +93,10 @@ TOP_LEVEL_LAYERS = {
 # Known violations on today's tree, each (importer, imported) with the reason; issue 13 removes
 # them. An entry that no longer occurs fails the test too: delete it when its import goes.
 ALLOWED = {
-    ("dirax.smoothing", "transforms+backends"): "smoothing runs smooth_transform and the NumPy "
-    "interpreter itself: its own compile path (issue 13 item 1)",
+    ("dirax.smoothing", "transforms+backends"): "smoothing compiles through dirax.compile and "
+    "reads only option types from transforms.smooth; its constant-rho probe still samples a "
+    "small grid with numpy_ref.evaluate_region directly (the numpy evaluate would add "
+    "non-finite warnings the probe must not give)",
 }
 
 
