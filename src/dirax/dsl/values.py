@@ -23,7 +23,53 @@ def is_number(value) -> bool:
     return isinstance(value, Number | np.number | np.bool_) and not isinstance(value, Expr)
 
 
-class Expr:
+class Arithmetic:
+    """The arithmetic operators of traced scalars and vectors, written once: each builds its
+    node through `binary` / `unary` / `power`, which handle both (and broadcast scalars)."""
+
+    __slots__ = ()
+
+    def __add__(self, o):
+        return binary(Op.ADD, self, o)
+
+    def __radd__(self, o):
+        return binary(Op.ADD, o, self)
+
+    def __sub__(self, o):
+        return binary(Op.SUB, self, o)
+
+    def __rsub__(self, o):
+        return binary(Op.SUB, o, self)
+
+    def __mul__(self, o):
+        return binary(Op.MUL, self, o)
+
+    def __rmul__(self, o):
+        return binary(Op.MUL, o, self)
+
+    def __truediv__(self, o):
+        return binary(Op.DIV, self, o)
+
+    def __rtruediv__(self, o):
+        return binary(Op.DIV, o, self)
+
+    def __mod__(self, o):
+        return binary(Op.MOD, self, o)
+
+    def __rmod__(self, o):
+        return binary(Op.MOD, o, self)
+
+    def __neg__(self):
+        return unary(Op.NEG, self)
+
+    def __abs__(self):
+        return unary(Op.ABS, self)
+
+    def __pow__(self, exponent):
+        return power(self, exponent)
+
+
+class Expr(Arithmetic):
     """A traced scalar. Build them with arithmetic on axes and parameters, never directly."""
 
     __slots__ = ("node", "trace")
@@ -60,48 +106,9 @@ class Expr:
 
     __hash__ = object.__hash__
 
-    # arithmetic -------------------------------------------------------------------------------
-    def __add__(self, o):
-        return binary(Op.ADD, self, o)
-
-    def __radd__(self, o):
-        return binary(Op.ADD, o, self)
-
-    def __sub__(self, o):
-        return binary(Op.SUB, self, o)
-
-    def __rsub__(self, o):
-        return binary(Op.SUB, o, self)
-
-    def __mul__(self, o):
-        return binary(Op.MUL, self, o)
-
-    def __rmul__(self, o):
-        return binary(Op.MUL, o, self)
-
-    def __truediv__(self, o):
-        return binary(Op.DIV, self, o)
-
-    def __rtruediv__(self, o):
-        return binary(Op.DIV, o, self)
-
-    def __mod__(self, o):
-        return binary(Op.MOD, self, o)
-
-    def __rmod__(self, o):
-        return binary(Op.MOD, o, self)
-
-    def __neg__(self):
-        return unary(Op.NEG, self)
-
+    # arithmetic (`Arithmetic`) and:
     def __pos__(self):
         return self
-
-    def __abs__(self):
-        return unary(Op.ABS, self)
-
-    def __pow__(self, exponent):
-        return power(self, exponent)
 
     def __rpow__(self, base):
         raise trace_error("a traced exponent needs dx.pow(base, exponent), not base ** exponent")
@@ -233,7 +240,7 @@ def power(x, exponent):
 _SWIZZLE_SETS = ("xyzw", "rgba")
 
 
-class Vec:
+class Vec(Arithmetic):
     """A small vector (2 to 4 components) of traced scalars or numbers; componentwise ops."""
 
     __slots__ = ("items",)
@@ -280,45 +287,7 @@ class Vec:
                 return values[0] if len(values) == 1 else Vec(*values)
         raise AttributeError(f"vec{len(self.items)} has no component or swizzle {name!r}")
 
-    # componentwise arithmetic; `binary` broadcasts a scalar operand over the components
-    def __add__(self, o):
-        return binary(Op.ADD, self, o)
-
-    def __radd__(self, o):
-        return binary(Op.ADD, o, self)
-
-    def __sub__(self, o):
-        return binary(Op.SUB, self, o)
-
-    def __rsub__(self, o):
-        return binary(Op.SUB, o, self)
-
-    def __mul__(self, o):
-        return binary(Op.MUL, self, o)
-
-    def __rmul__(self, o):
-        return binary(Op.MUL, o, self)
-
-    def __truediv__(self, o):
-        return binary(Op.DIV, self, o)
-
-    def __rtruediv__(self, o):
-        return binary(Op.DIV, o, self)
-
-    def __mod__(self, o):
-        return binary(Op.MOD, self, o)
-
-    def __rmod__(self, o):
-        return binary(Op.MOD, o, self)
-
-    def __neg__(self):
-        return unary(Op.NEG, self)
-
-    def __abs__(self):
-        return unary(Op.ABS, self)
-
-    def __pow__(self, exponent):
-        return power(self, exponent)
+    # componentwise arithmetic (`Arithmetic`): `binary` broadcasts a scalar over the components
 
     __hash__ = object.__hash__
 
