@@ -48,6 +48,12 @@ class MemoryLimitError(DiraxError):
     """A request would need more memory than the machine has (or than max_memory allows)."""
 
 
+class RunInterrupted(DiraxError):
+    """A long run (fit, compare, synth fit) stopped on Ctrl-C or SIGTERM after writing what it
+    could; the message says what was kept. The CLI prints it as one line on stderr and exits
+    130 (143 for SIGTERM), for every such command in one place (`cli/main.py`)."""
+
+
 class FitError(DiraxError):
     """A fit cannot start or resume (bad settings, a corrupt or mismatched checkpoint)."""
 

@@ -150,11 +150,7 @@ def test_force_with_ctrl_c_while_compiling_keeps_the_old_fit(tmp_path, target, m
         raise KeyboardInterrupt  # Ctrl-C while XLA compiles the step
 
     monkeypatch.setattr(session, "compile_step", interrupted)
-    try:
-        code = main([*command("fit", target, folder), "--force"])
-    except KeyboardInterrupt:
-        code = 130
-    assert code == 130
+    assert main([*command("fit", target, folder), "--force"]) == 130  # main catches it
     assert snapshot(folder) == before
 
 

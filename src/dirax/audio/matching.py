@@ -39,10 +39,10 @@ from dirax.audio.procedure import (
 )
 from dirax.audio.select import select_results
 from dirax.audio.wav import DEFAULT_RATE, Target, load_target, prepare_target
-from dirax.errors import AudioError, FitError
+from dirax.errors import AudioError, FitError, RunInterrupted
 
 
-class AudioFitInterrupted(AudioError):
+class AudioFitInterrupted(RunInterrupted, AudioError):
     """The synth fit was interrupted (Ctrl-C); a checkpoint was written to resume from."""
 
 

@@ -9,34 +9,30 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from dirax.cli.args import EXIT_INTERRUPTED, add_target_arguments, optional_size
+from dirax.cli.args import add_target_arguments, optional_size
 from dirax.loader import load_program
 from dirax.optimize import rundir
 
 
 def cmd_compare(args, out) -> int:
-    from dirax.optimize.compare import CompareInterrupted, compare, markdown_table
+    from dirax.optimize.compare import compare, markdown_table
 
     program = load_program(args.shader)
     folder = Path(args.out or f"out/{program.name}-compare")
     with rundir.claim(folder, "compare", force=args.force):
-        try:
-            result = compare(
-                program,
-                args.target,
-                size=optional_size(args.size),
-                restarts=args.restarts,
-                iters=args.iters,
-                seed=args.seed,
-                out=folder,
-                methods=args.methods,
-                budget_factor=args.budget_factor,
-                quick=args.quick,
-                progress=not args.quiet,
-            )
-        except CompareInterrupted as stop:
-            print(f"dirax: {stop}", file=out)
-            return EXIT_INTERRUPTED
+        result = compare(
+            program,
+            args.target,
+            size=optional_size(args.size),
+            restarts=args.restarts,
+            iters=args.iters,
+            seed=args.seed,
+            out=folder,
+            methods=args.methods,
+            budget_factor=args.budget_factor,
+            quick=args.quick,
+            progress=not args.quiet,
+        )
     print(markdown_table(result), file=out)
     for name, path in result.files.items():
         print(f"wrote {path}{'/' if name in result.runs else ''}", file=out)

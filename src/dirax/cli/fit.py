@@ -8,11 +8,9 @@ Part of the command line (`dirax.cli.main` registers `add_parser`); the work is 
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
 
 from dirax.cli.args import (
-    EXIT_INTERRUPTED,
     add_max_memory_argument,
     add_target_arguments,
     optional_size,
@@ -53,7 +51,7 @@ def print_fit(result, out) -> None:
 
 
 def cmd_fit(args, out) -> int:
-    from dirax.optimize.session import FitInterrupted, fit
+    from dirax.optimize.session import fit
 
     program = load_program(args.shader)
     out_dir = Path(args.resume or args.out or f"out/{program.name}")
@@ -61,27 +59,23 @@ def cmd_fit(args, out) -> int:
         raise DiraxError("--resume DIR continues the fit in DIR; drop --out or give the same DIR")
     # checked before the compile: a folder holding another run, a file, no write access
     with rundir.claim(out_dir, "fit", force=args.force, resume=bool(args.resume)):
-        try:
-            result = fit(
-                program,
-                args.target,
-                size=optional_size(args.size),
-                restarts=args.restarts,
-                iters=args.iters,
-                seed=args.seed,
-                method=args.method,
-                random_variables=not args.no_random,
-                out=out_dir,
-                resume=bool(args.resume),
-                prune=not args.no_prune,
-                progress=not args.quiet,
-                learning_rate=args.lr,
-                schedule=args.schedule,
-                max_memory=args.max_memory,
-            )
-        except FitInterrupted as stop:
-            print(f"dirax: {stop}", file=sys.stderr)  # one line, where errors go
-            return EXIT_INTERRUPTED
+        result = fit(
+            program,
+            args.target,
+            size=optional_size(args.size),
+            restarts=args.restarts,
+            iters=args.iters,
+            seed=args.seed,
+            method=args.method,
+            random_variables=not args.no_random,
+            out=out_dir,
+            resume=bool(args.resume),
+            prune=not args.no_prune,
+            progress=not args.quiet,
+            learning_rate=args.lr,
+            schedule=args.schedule,
+            max_memory=args.max_memory,
+        )
     print_fit(result, out)
     return 0
 

@@ -44,7 +44,7 @@ from dirax.cli import (
     view,
 )
 from dirax.cli.args import EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK, attach_dash_values
-from dirax.errors import DiraxError
+from dirax.errors import DiraxError, RunInterrupted
 from dirax.optimize import interrupts
 
 # in the order `dirax --help` lists them
@@ -188,9 +188,10 @@ def main(argv: list[str] | None = None) -> int:
         warnings.showwarning = _show_warning
         try:
             status = args.run(args, sys.stdout)
-        except DiraxError as error:
-            print(f"dirax: error: {error}", file=sys.stderr)
-        except OSError as error:
+        except RunInterrupted as stop:  # what was kept, and how to go on: one line
+            print(f"dirax: {stop}", file=sys.stderr)
+            return signals.status()
+        except (DiraxError, OSError) as error:
             print(f"dirax: error: {error}", file=sys.stderr)
         except KeyboardInterrupt:
             name = SIGNAL_NAMES[signals.received or signal.SIGINT]

@@ -9,10 +9,8 @@ dirax program over one axis in a .py file.
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
-from dirax.cli.args import EXIT_INTERRUPTED
 from dirax.errors import AudioError, DiraxError
 from dirax.optimize import rundir
 
@@ -71,7 +69,7 @@ def print_fit(result, out) -> None:
 
 
 def cmd_synth_fit(args, out) -> int:
-    from dirax.audio.matching import AudioFitInterrupted, fit
+    from dirax.audio.matching import fit
     from dirax.audio.wav import load_target
 
     out_dir = _out_folder(args)
@@ -83,22 +81,18 @@ def cmd_synth_fit(args, out) -> int:
         for note in target.notes:
             print(f"dirax synth-fit: {note}", file=out)
         synth = make_synth(args.synth, options, target.rate, target.seconds)
-        try:
-            result = fit(
-                synth,
-                target,
-                restarts=args.restarts,
-                iters=args.iters,
-                seed=args.seed,
-                method=args.method,
-                out=out_dir,
-                resume=bool(args.resume),
-                progress=not args.quiet,
-                learning_rate=args.lr,
-            )
-        except AudioFitInterrupted as stop:
-            print(f"dirax: {stop}", file=sys.stderr)  # one line, where errors go
-            return EXIT_INTERRUPTED
+        result = fit(
+            synth,
+            target,
+            restarts=args.restarts,
+            iters=args.iters,
+            seed=args.seed,
+            method=args.method,
+            out=out_dir,
+            resume=bool(args.resume),
+            progress=not args.quiet,
+            learning_rate=args.lr,
+        )
     print_fit(result, out)
     return 0
 

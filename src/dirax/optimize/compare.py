@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dirax.errors import DiraxError, FitError
+from dirax.errors import DiraxError, FitError, RunInterrupted
 from dirax.optimize import report, rundir
 from dirax.optimize.baselines import BASELINES, BaselineResult, Variant, run_baseline, variants
 from dirax.optimize.baselines import write_outputs as write_baseline_outputs
@@ -181,7 +181,7 @@ def _tables(result):
     return times, np.asarray(result.errors, np.float64), np.asarray(total, np.float64)
 
 
-class CompareInterrupted(FitError):
+class CompareInterrupted(RunInterrupted, FitError):
     """Ctrl-C during a compare; the methods finished so far were written out."""
 
 

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from dirax.errors import FitError, ImageError
+from dirax.errors import FitError, ImageError, RunInterrupted
 from dirax.optimize import checkpoint, interrupts, nonfinite, report
 from dirax.optimize.budget import check_fit_memory
 from dirax.optimize.channels import ChannelMatch
@@ -48,7 +48,7 @@ if TYPE_CHECKING:
     from dirax.program import Program
 
 
-class FitInterrupted(FitError):
+class FitInterrupted(RunInterrupted, FitError):
     """The fit was interrupted (Ctrl-C); a checkpoint was written to resume from."""
 
 
