@@ -27,7 +27,9 @@ import math
 import os
 import re
 from dataclasses import dataclass
+from functools import lru_cache
 
+from dirax.backends.common import output_roles
 from dirax.backends.grid import plan_tile_shape
 from dirax.errors import MemoryLimitError
 from dirax.ir.graph import Graph, sums_of
@@ -153,6 +155,7 @@ def tile_samples_of(graph: Graph, backend: str) -> int:
     return JAX_TILE_SAMPLES
 
 
+@lru_cache(maxsize=64)  # one walk per graph and tile: every render checks its estimate
 def live_samples(graph: Graph, tile: tuple[int, ...]) -> int:
     """The most samples the values alive at once hold while the graph is run in order over
     one tile (values freed after their last use, outputs kept, as `run_graph(free_dead)`).
@@ -197,7 +200,7 @@ def evaluation_estimate(
 ) -> MemoryEstimate:
     """What evaluating `graph` over `shape` samples (axis order) on `backend` holds at its
     peak, for `batch` parameter sets at once."""
-    fields, _ = _roles(graph)
+    fields = len(output_roles(graph)[0])
     samples = math.prod(shape)
     tile = plan_tile_shape(tuple(shape), tile_samples or tile_samples_of(graph, backend))
     copies = FIELD_COPIES.get(backend, 1)
@@ -208,11 +211,6 @@ def evaluation_estimate(
         )
     )
     return estimate if batch == 1 else estimate.times(batch, "restarts")
-
-
-def _roles(graph: Graph) -> tuple[int, int]:
-    summed = set(sums_of(graph).outputs)
-    return len(graph.outputs) - len(summed), len(summed)
 
 
 def check_memory(estimate: MemoryEstimate, max_memory, what: str, advice: str = "") -> None:
