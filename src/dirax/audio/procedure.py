@@ -16,6 +16,7 @@ import dataclasses
 import json
 import time
 import zipfile
+import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -411,7 +412,8 @@ def load_checkpoint(directory, fingerprint: dict) -> LoopState:
             wall=float(meta["wall"]),
         )
         state.history = {k: list(arrays[f"history_{k}"]) for k in HISTORY_KEYS}
-    except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as error:
+    # an empty file (EOFError) or one cut off mid-write (BadZipFile, zlib.error) too
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, zlib.error) as error:
         raise AudioError(
             f"{path} is corrupt ({type(error).__name__}: {error}); it was left untouched. "
             "Delete it, or fit into another --out folder"

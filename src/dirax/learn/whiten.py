@@ -18,6 +18,8 @@ Per channel c, over the finite training values:
 
 from __future__ import annotations
 
+import zipfile
+import zlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -142,7 +144,7 @@ def load_whitening(path, fingerprint: str | None = None) -> Whitening:
                 str(data["fingerprint"]),
                 *(np.asarray(data[k]) for k in ("lo", "hi", "scale", "bias", "discrete")),
             )
-    except (OSError, ValueError, KeyError) as e:
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, zlib.error) as e:
         raise TraceLayoutError(
             f"{path} is not a whitening file written by Whitening.save ({e}); fit one with "
             "TracedProgram.fit_whitening"
