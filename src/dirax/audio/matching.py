@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import hashlib
 import math
-import signal
-import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -40,6 +38,7 @@ from dirax.audio.procedure import (
 from dirax.audio.select import select_results
 from dirax.audio.wav import DEFAULT_RATE, Target, load_target, prepare_target
 from dirax.errors import AudioError, FitError, RunInterrupted
+from dirax.optimize import interrupts
 
 
 class AudioFitInterrupted(RunInterrupted, AudioError):
@@ -287,37 +286,15 @@ class _Progress:
             self.bar.close()
 
 
-class _StopOnSignal:
-    """While active, Ctrl-C and SIGTERM ask the loop to stop after the current iteration;
-    a second Ctrl-C interrupts at once."""
-
-    def __init__(self):
-        self.flag, self.saved = False, {}
-
-    def requested(self) -> bool:
-        return self.flag
-
-    def _handle(self, signum, frame):
-        if self.flag and signum == signal.SIGINT:
-            raise KeyboardInterrupt
-        self.flag = True
-
-    def __enter__(self):
-        if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                self.saved[sig] = signal.signal(sig, self._handle)
-        return self
-
-    def __exit__(self, *exc):
-        for sig, handler in self.saved.items():
-            signal.signal(sig, handler)
-
-
 def _run(objective: Objective, state: LoopState, bar: _Progress, out, fingerprint) -> LoopState:
-    saver = (lambda s: save_checkpoint(out, s, fingerprint)) if out is not None else None
+    def save(state: LoopState) -> None:
+        with interrupts.held():  # a signal meanwhile waits until the file is whole
+            save_checkpoint(out, state, fingerprint)
+
+    saver = save if out is not None else None
     bar.open(state)
     try:
-        with _StopOnSignal() as stop:
+        with interrupts.StopOnSignal() as stop:
             hooks = LoopHooks(bar.show, bar.log, saver, stop.requested)
             state = run_loop(objective, state, hooks)
     except KeyboardInterrupt:

@@ -9,7 +9,8 @@ even while XLA compiles in native code, where a KeyboardInterrupt would wait for
 way out. A write is wrapped in `held`: a signal arriving meanwhile waits until the file is
 complete and is then delivered to whoever handled signals before, so nothing half-written
 is left. Without the CLI (a `dx.fit` in a notebook) `abandonable` changes nothing: Ctrl-C
-raises KeyboardInterrupt as usual.
+raises KeyboardInterrupt as usual. `StopOnSignal` is the loop's part, shared by the image and
+the synth fit: during the iterations a signal asks for a stop after the current one.
 """
 
 from __future__ import annotations
@@ -66,3 +67,30 @@ def held() -> Iterator[None]:
 
 
 __all__ = ["STOP_SIGNALS", "abandon_note", "abandonable", "held"]
+
+
+class StopOnSignal:
+    """While active, SIGINT (Ctrl-C) and SIGTERM ask the loop to stop after the current
+    iteration instead of killing it mid-update; a second Ctrl-C interrupts at once."""
+
+    def __init__(self):
+        self.flag = False
+        self._saved = {}
+
+    def requested(self) -> bool:
+        return self.flag
+
+    def _handle(self, signum, frame):
+        if self.flag and signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        self.flag = True
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            for sig in STOP_SIGNALS:
+                self._saved[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc):
+        for sig, handler in self._saved.items():
+            signal.signal(sig, handler)

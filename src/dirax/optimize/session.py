@@ -14,8 +14,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import math
-import signal
-import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -133,33 +131,6 @@ def _fingerprint(program, target, config: FitConfig) -> dict:
     keep = ("size", "iters", "restarts", "seed", "method", "random_variables", "alternations")
     settings = {k: v for k, v in config.to_json().items() if k in keep}
     return {"program": program.name, "target_sha256": digest[:16], **settings}
-
-
-class _StopOnSignal:
-    """While active, SIGINT (Ctrl-C) and SIGTERM ask the loop to stop after the current
-    iteration instead of killing it mid-update; a second Ctrl-C interrupts at once."""
-
-    def __init__(self):
-        self.flag = False
-        self._saved = {}
-
-    def requested(self) -> bool:
-        return self.flag
-
-    def _handle(self, signum, frame):
-        if self.flag and signum == signal.SIGINT:
-            raise KeyboardInterrupt
-        self.flag = True
-
-    def __enter__(self):
-        if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                self._saved[sig] = signal.signal(sig, self._handle)
-        return self
-
-    def __exit__(self, *exc):
-        for sig, handler in self._saved.items():
-            signal.signal(sig, handler)
 
 
 def _bar(total, initial, enabled):
@@ -398,7 +369,7 @@ def _run(objective, state, step, progress: _Progress, out, fingerprint) -> FitSt
                 checkpoint.save(out, s, fingerprint)
 
     try:
-        with _StopOnSignal() as stop:
+        with interrupts.StopOnSignal() as stop:
             state = run_loop(
                 objective, state, progress.show, saver, progress.log, stop.requested, step
             )
