@@ -86,3 +86,20 @@ def test_synth_fit_resume_and_render(tmp_path, capsys):
     # best.wav is at the target file's level; the render at the synth's own
     scale = np.max(np.abs(best)) / np.max(np.abs(rendered))
     np.testing.assert_allclose(rendered * scale, best, atol=2e-3)
+
+
+def test_a_target_note_is_said_once(tmp_path, capsys, monkeypatch):
+    from dirax.audio import matching
+    from dirax.errors import AudioError
+
+    def stop_after_the_notes(*args, **kwargs):
+        raise AudioError("stopped by the test before compiling")
+
+    monkeypatch.setattr(matching, "SynthModel", stop_after_the_notes)
+    stereo = tmp_path / "stereo.wav"
+    tone = toy.target(2400)
+    soundfile.write(str(stereo), np.stack([tone, tone], axis=1), toy.RATE, subtype="PCM_16")
+    args = ["synth-fit", f"{TOY}:square_tone", "--target", str(stereo), "--out"]
+    assert main([*args, str(tmp_path / "fit")]) == 2
+    printed = capsys.readouterr().out
+    assert printed.count("mixed down to mono") == 1, printed

@@ -157,8 +157,9 @@ def fit(
     """
     working_rate = int(rate if rate is not None else getattr(synth, "rate", DEFAULT_RATE))
     windows = tuple(options.pop("windows", WINDOWS))
+    loaded_here = not isinstance(target, Target)  # a caller's Target: its notes were theirs
     target = target_of(target, working_rate, max(windows))
-    for note in target.notes:
+    for note in target.notes if loaded_here else ():
         (log or _printer(progress))(note)
     config = _config(synth, target, restarts, iters, seed, method, windows, options)
     if resume and out is None:
