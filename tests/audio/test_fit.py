@@ -44,8 +44,8 @@ def test_loss_decreases_and_stays_finite(runs):
         last = np.nanmin(losses, axis=0)  # each restart's best
         if method == "adelta":
             assert np.median(last) <= 0.3 * first, (np.median(last), first)
-        else:
-            assert np.median(last) < first
+        else:  # AD still moves the continuous parameters: every restart improves on its start
+            assert (last < losses[0]).all(), (last, losses[0])
 
 
 def test_adelta_recovers_the_pitch_ad_cannot_move_it(runs):
