@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from dirax.cli.output import check_output_folder
 from dirax.errors import AudioError, DiraxError
 from dirax.optimize import rundir
 
@@ -108,6 +109,7 @@ def _out_folder(args) -> Path:
 def cmd_synth_render(args, out) -> int:
     from dirax.audio.wav import write_wav
 
+    check_output_folder(Path(args.output))  # before the render, not after it
     document = _read_params(args.params)
     rate, samples = int(document["rate"]), int(document["samples"])
     synth = make_synth(args.synth, document.get("options", {}), rate, samples / rate)
@@ -117,10 +119,6 @@ def cmd_synth_render(args, out) -> int:
         audio = synth.render(shape=(samples,), params=document["params"])
         audio = audio if audio.ndim == 1 else audio.sum(axis=-1)
     path = Path(args.output)
-    if not path.parent.is_dir():
-        raise DiraxError(
-            f"cannot write {str(path)!r}: the folder {str(path.parent)!r} does not exist"
-        )
     write_wav(path, audio, rate)
     print(f"wrote {path} ({samples} samples at {rate} Hz, 16-bit PCM)", file=out)
     return 0

@@ -108,7 +108,7 @@ def write_reports(result, evaluator, out: Path, image_spp: int = T.IMAGE_SPP) ->
             for i in result.archive
         ],
     }
-    (out / "front.json").write_text(json.dumps(front, indent=1) + "\n", encoding="utf-8")
+    rundir.write_text(out / "front.json", json.dumps(front, indent=1) + "\n")
     files["front.json"] = out / "front.json"
     files["rules.md"] = write_rules(result, out / "rules.md")
     files["pareto.png"] = plot_pareto(result, out / "pareto.png")
@@ -189,7 +189,7 @@ def write_rules(result, path: Path) -> Path:
         s = shares(result.space, m.variant)
         mix = "/".join(f"{100 * s[r]:.0f}" for r in ("none", "dorn", "gaussian", "mc"))
         lines.append(f"| {k:02d} | {m.error:.3f} | {m.time:.2f} | {mix} |")
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    rundir.write_text(path, "\n".join(lines) + "\n")
     return path
 
 
