@@ -6,6 +6,8 @@ message lists every problem with node ids to look up in the text dump (ir.printe
 
 from __future__ import annotations
 
+import weakref
+
 from dirax.errors import IRVerificationError
 from dirax.ir.graph import Graph
 from dirax.ir.node import Node
@@ -40,8 +42,15 @@ def _arg_problem(node: Node, graph: Graph, params: dict[str, int]) -> str | None
     return None if arg is None else f"{op.name} takes no arg, got {arg!r}"
 
 
+# graphs are immutable, so one that passed stays valid: the transforms verify what they build
+# and the compile pipeline verifies after each pass, and the second check of a graph is free
+_VERIFIED: weakref.WeakSet[Graph] = weakref.WeakSet()
+
+
 def verify(graph: Graph) -> Graph:
     """Raise IRVerificationError listing every problem; return the graph unchanged if none."""
+    if graph in _VERIFIED:
+        return graph
     problems: list[str] = []
     params = {p.name: p.size for p in graph.params}
     position: dict[int, int] = {}
@@ -77,4 +86,5 @@ def verify(graph: Graph) -> Graph:
         raise IRVerificationError(
             f"graph {graph.name!r} is malformed ({len(problems)} problems):\n  {listing}{more}"
         )
+    _VERIFIED.add(graph)
     return graph
