@@ -40,6 +40,10 @@ class ProgramLoadError(DiraxError):
     """A shader name or file could not be turned into a program."""
 
 
+class GlslImportError(ProgramLoadError):
+    """A GLSL shader uses constructs `dx.from_glsl` cannot import (each listed with its line)."""
+
+
 class ImageError(DiraxError):
     """A target image cannot be read or used (not an image, empty, too small)."""
 

@@ -1,0 +1,476 @@
+"""A Shadertoy-style GLSL fragment shader -> the Python source of a dirax program.
+
+The importer's front half (`dirax.glsl`, apps layer): tree-sitter parses the GLSL, and this
+module walks the file's top level (#define, const, uniform, globals, functions) and writes one
+Python statement per GLSL statement, the GLSL line in a comment, calling the DSL (`dx`) and
+the GLSL runtime (`gl`, `dirax.glsl.runtime`). `dx.from_glsl` runs that source, so a program
+imported from Python and one imported by `dirax import` are the same program. User functions
+stay Python functions (a call inlines them while tracing); `out`/`inout` parameters come back
+as extra return values. `mainImage(out vec4 fragColor, in vec2 fragCoord)` (or `void main()`
+over `gl_FragCoord`) is the entry: fragCoord = (x, H - y) in layout pixels (Shadertoy's y
+points up), iResolution = (W, H, 1), iTime a parameter when the shader reads it, and the
+program's output is fragColor.rgb. Everything refused is collected into one GlslImportError.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+from tree_sitter import Node
+
+from dirax.backends.glsl import HELPERS
+from dirax.errors import GlslImportError
+from dirax.glsl.annotations import Annotation, annotation, layout_size
+from dirax.glsl.expressions import REFUSED_CALLS, Issue, Sym, Value, parse, python_name, text_of
+from dirax.glsl.statements import FunctionInfo, Param, StatementWriter, zero_of
+
+# dirax's own export helpers, recognised by their exact text, become the op they print
+KNOWN_HELPERS = {"dx_pow": "dx.pow", "dx_sqrt": "dx.sqrt", "dx_log": "dx.log", "dx_atan2": "dx.atan2"}
+SHADERTOY_UNIFORMS = frozenset(
+    {"iResolution", "iTime", "iTimeDelta", "iFrame", "iMouse", "iDate", "iFrameRate", "iSampleRate"}
+)
+TIME_RANGE = (0.0, 60.0)
+
+
+@dataclass
+class Unit:
+    """What the file's top level declares, in source order."""
+
+    defines: list[tuple[str, Node, str]] = field(default_factory=list)  # name, node, value text
+    globals: list[tuple[Node, str, Node, bool]] = field(default_factory=list)  # decl, type, declarator, const
+    uniforms: list[tuple[Node, str, str]] = field(default_factory=list)  # decl, type, name
+    outputs: list[str] = field(default_factory=list)  # `out vec4 name;` of a main() shader
+    functions: dict[str, FunctionInfo] = field(default_factory=dict)
+    helpers: dict[str, str] = field(default_factory=dict)  # recognised dx_* export helpers
+
+
+def _named(node: Node) -> list[Node]:
+    return [c for c in node.named_children if c.type != "comment"]
+
+
+def _normalised(code: str) -> str:
+    code = re.sub(r"//[^\n]*", "", code)
+    return " ".join(code.split())
+
+
+def _is_known_helper(name: str, node: Node) -> bool:
+    return name in KNOWN_HELPERS and _normalised(text_of(node)) == _normalised(HELPERS[name])
+
+
+class Translator:
+    """One GLSL file -> Python source (`python()`), or a GlslImportError listing every issue."""
+
+    def __init__(self, source: str, name: str, params=(), size=None, filename="<glsl>"):
+        self.source = source
+        self.lines = source.splitlines() or [""]
+        self.name = name
+        self.filename = filename
+        self.wanted = list(params)
+        self.issues: list[Issue] = []
+        self.tree = parse(source)
+        comments = [text_of(c) for c in _walk(self.tree.root_node) if c.type == "comment"]
+        self.size = tuple(size) if size is not None else layout_size(comments) or (256, 256)
+        self.uses_time = any(
+            n.type == "identifier" and text_of(n) == "iTime" for n in _walk(self.tree.root_node)
+        )
+
+    def refuse(self, node: Node, what: str, advice: str) -> None:
+        self.issues.append(Issue(node.start_point[0] + 1, node.start_point[1] + 1, what, advice))
+
+    def trailing_comment(self, node: Node) -> str:
+        row = node.end_point[0]
+        line = self.lines[row] if row < len(self.lines) else ""
+        at = line.find("//", node.end_point[1] if node.end_point[0] == row else 0)
+        return line[at:] if at >= 0 else ""
+
+    # --- the top level --------------------------------------------------------------------
+
+    def collect(self) -> Unit:
+        unit = Unit()
+        self.syntax_errors()
+        for node in _named(self.tree.root_node):
+            kind = node.type
+            if kind == "preproc_def":
+                value = node.child_by_field_name("value")
+                unit.defines.append((text_of(node.child_by_field_name("name")), node, text_of(value).strip() if value else "1"))
+            elif kind == "preproc_function_def":
+                self.refuse(node, "a #define with arguments (a macro)", "write it as a function")
+            elif kind in ("preproc_call", "preproc_directive"):
+                continue  # #version, #extension, #pragma: nothing to do
+            elif kind.startswith("preproc"):
+                self.refuse(node, "conditional compilation (#if/#ifdef)", "keep one branch")
+            elif kind == "function_definition":
+                self.function(node, unit)
+            elif kind == "declaration":
+                self.global_declaration(node, unit)
+            elif kind not in ("ERROR",):
+                self.refuse(node, f"`{text_of(node).splitlines()[0]}` at file scope", "remove it")
+        return unit
+
+    def syntax_errors(self) -> None:
+        for node in _walk(self.tree.root_node):
+            if node.type == "ERROR" or node.is_missing:
+                shown = text_of(node).splitlines()[0][:40] if text_of(node) else node.type
+                self.refuse(node, f"GLSL syntax error near `{shown}`", "fix the shader so it compiles")
+
+    def global_declaration(self, node: Node, unit: Unit) -> None:
+        type_node = node.child_by_field_name("type")
+        declarators = node.children_by_field_name("declarator")
+        if type_node is None or not declarators:
+            return  # `precision highp float;` and prototypes
+        glsl_type = text_of(type_node)
+        words = {text_of(c) for c in node.children if not c.is_named or c.type == "type_qualifier"}
+        words |= set(" ".join(text_of(c) for c in node.children if c.type == "type_qualifier").split())
+        for decl in declarators:
+            if decl.type == "function_declarator":
+                continue  # a prototype
+            if "uniform" in words:
+                name = text_of(decl)
+                if name.startswith("iChannel"):
+                    self.refuse(decl, f"the texture input {name}", REFUSED_CALLS["texture"])
+                elif name not in SHADERTOY_UNIFORMS:
+                    unit.uniforms.append((node, glsl_type, name))
+            elif "out" in words:
+                unit.outputs.append(text_of(decl))
+            elif "in" in words:
+                self.refuse(decl, f"the input `{text_of(decl)}`", "make it a uniform or a const")
+            elif glsl_type.startswith("struct") or type_node.type == "struct_specifier":
+                self.refuse(node, "a struct", "use vectors and separate variables")
+            else:
+                unit.globals.append((node, glsl_type, decl, "const" in words))
+
+    def function(self, node: Node, unit: Unit) -> None:
+        declarator = node.child_by_field_name("declarator")
+        name = text_of(declarator.child_by_field_name("declarator"))
+        if _is_known_helper(name, node):
+            unit.helpers[name] = KNOWN_HELPERS[name]
+            return
+        params: list[Param] = []
+        for p in _named(declarator.child_by_field_name("parameters")):
+            words = text_of(p).split()
+            qualifier = next((w for w in words if w in ("in", "out", "inout")), "in")
+            type_node, name_node = p.child_by_field_name("type"), p.child_by_field_name("declarator")
+            if type_node is None or name_node is None:
+                continue  # `void` parameter lists
+            if name_node.type != "identifier":
+                self.refuse(p, "an array parameter", "pass the components separately")
+                continue
+            params.append(Param(text_of(name_node), text_of(type_node), qualifier))
+        calls = {
+            text_of(c.child_by_field_name("function"))
+            for c in _walk(node.child_by_field_name("body"))
+            if c.type == "call_expression"
+        }
+        info = FunctionInfo(name, python_name(name), text_of(node.child_by_field_name("type")), params, node, calls)
+        unit.functions[name] = info
+
+    def check_recursion(self, unit: Unit) -> None:
+        """Refuse every function that can reach itself through calls (it cannot be inlined)."""
+        for name, info in unit.functions.items():
+            seen, stack = set(), [c for c in info.calls if c in unit.functions]
+            while stack:
+                callee = stack.pop()
+                if callee == name:
+                    self.refuse(info.node, f"the function {name} is recursive", "write the recursion as a for loop with a constant bound")
+                    break
+                if callee not in seen:
+                    seen.add(callee)
+                    stack.extend(c for c in unit.functions[callee].calls if c in unit.functions)
+
+
+
+def _walk(root: Node):
+    """Every node under `root`, iteratively (pre-order)."""
+    stack = [root]
+    while stack:
+        node = stack.pop()
+        yield node
+        stack.extend(reversed(node.children))
+
+
+
+
+@dataclass
+class ParamDecl:
+    """A GLSL global that becomes a dirax parameter."""
+
+    glsl: str  # its GLSL (and Python) name
+    key: str  # its parameter name
+    default: str  # Python text of its default
+    lo: object
+    hi: object
+    line: int
+
+
+class ModuleWriter(Translator):
+    """The Python module: constants, PARAMS, functions, the program. See the module docstring."""
+
+    def python(self) -> str:
+        unit = self.collect()
+        self.check_recursion(unit)
+        self.globals: dict[str, Sym] = {"iResolution": Sym("iResolution", "vec3", True)}
+        self.params: list[ParamDecl] = []
+        self.top = FunctionWriter(self.lines, unit.functions, self.globals, unit.helpers)
+        self.top.indent = 0
+        self.top.scopes = [{}]
+        self.in_program: list[str] = []  # globals assigned when the program runs
+        self.mutable: list[str] = []
+        if self.uses_time:
+            self.globals["iTime"] = Sym("iTime", "float", False)
+            self.params.append(ParamDecl("iTime", "iTime", "0.0", *TIME_RANGE, -1))
+        for node, *rest in sorted(self.top_level(unit), key=lambda item: item[0].start_byte):
+            rest[0](node, *rest[1:])
+        self.check_wanted()
+        functions = [self.function_source(info, unit) for info in unit.functions.values()]
+        program = self.program_source(unit)
+        self.issues += self.top.issues
+        if self.issues:
+            raise GlslImportError(self.report())
+        return self.assemble(functions, program)
+
+    def top_level(self, unit: Unit):
+        for name, node, value in unit.defines:
+            yield node, self.define, name, value
+        for node, glsl_type, decl, const in unit.globals:
+            yield node, self.global_variable, glsl_type, decl, const
+        for node, glsl_type, name in unit.uniforms:
+            yield node, self.uniform, glsl_type, name
+
+    def report(self) -> str:
+        issues = sorted(set(self.issues), key=lambda i: (i.line, i.column))
+        listed = "\n".join(f"  {self.filename}:{issue}" for issue in issues)
+        return (
+            f"{self.filename}: cannot import this shader; {len(issues)} construct(s) are not "
+            f"supported:\n{listed}\nSee docs/glsl.md for the subset dirax imports."
+        )
+
+    # --- globals ------------------------------------------------------------------------------
+
+    def define(self, node: Node, name: str, text: str) -> None:
+        value = self.top.expr_text(text, node)
+        self.constant(node, name, value, value.type)
+
+    def global_variable(self, node: Node, glsl_type: str, decl: Node, const: bool) -> None:
+        if decl.type != "init_declarator":
+            if decl.type != "identifier":
+                self.refuse(decl, "an array", "use separate variables or a vector")
+                return
+            name = text_of(decl)
+            self.globals[name] = Sym(python_name(name), glsl_type, False)
+            self.mutable.append(python_name(name))
+            self.in_program.append(f"{python_name(name)} = {zero_of(glsl_type)}{self.comment(node)}")
+            return
+        target = decl.child_by_field_name("declarator")
+        if target.type != "identifier":
+            self.refuse(decl, "an array", "use separate variables or a vector")
+            return
+        value = self.top.expr(decl.child_by_field_name("value"))
+        name = text_of(target)
+        if not const:
+            self.globals[name] = Sym(python_name(name), glsl_type, False)
+            self.mutable.append(python_name(name))
+            self.in_program.append(f"{python_name(name)} = {value.text}{self.comment(node)}")
+            return
+        self.constant(node, name, value, glsl_type)
+
+    def constant(self, node: Node, name: str, value: Value, glsl_type: str) -> None:
+        py = python_name(name)
+        note = self.param_annotation(node)
+        if note is not None or name in self.wanted:
+            self.param(node, name, glsl_type, value.text, note)
+            return
+        self.globals[name] = Sym(py, glsl_type, value.const)
+        line = f"{py} = {value.text}{self.comment(node)}"
+        if value.const:
+            self.top.lines.append(line)
+        else:  # depends on a parameter: computed when the program runs
+            self.mutable.append(py)
+            self.in_program.append(line)
+
+    def uniform(self, node: Node, glsl_type: str, name: str) -> None:
+        note = self.param_annotation(node)
+        if glsl_type not in ("float", "vec2", "vec3", "vec4"):
+            self.refuse(node, f"a {glsl_type} uniform", "declare float or vecN uniforms")
+            return
+        n = 1 if glsl_type == "float" else int(glsl_type[-1])
+        lo, hi = (note.lo, note.hi) if note is not None else (-1.0, 1.0)
+        if note is not None and note.default is not None:
+            default = note.default
+        else:
+            mid = [(a + b) / 2 for a, b in zip(_tuple(lo, n), _tuple(hi, n), strict=True)]
+            default = mid[0] if n == 1 else tuple(mid)
+        self.param(node, name, glsl_type, repr(default), note, lo, hi)
+
+    def param_annotation(self, node: Node) -> Annotation | None:
+        try:
+            return annotation(self.trailing_comment(node))
+        except ValueError as error:
+            self.refuse(node, "an unreadable `// dirax: param` comment", str(error))
+            return None
+
+    def param(self, node, name, glsl_type, default_text, note, lo=None, hi=None) -> None:
+        if glsl_type not in ("float", "int", "vec2", "vec3", "vec4"):
+            self.refuse(node, f"the {glsl_type} {name} as a parameter", "parameters are float or vecN")
+            return
+        if lo is None:
+            if note is not None:
+                lo, hi = note.lo, note.hi
+            else:
+                lo, hi = "gl.around", None
+        key = note.name if note is not None and note.name else name
+        self.globals[name] = Sym(python_name(name), "float" if glsl_type == "int" else glsl_type, False)
+        self.params.append(ParamDecl(name, key, default_text, lo, hi, node.start_point[0]))
+
+    def check_wanted(self) -> None:
+        known = {d.glsl for d in self.params} | {d.key for d in self.params}
+        missing = [w for w in self.wanted if w not in known]
+        if missing:
+            raise GlslImportError(
+                f"{self.filename}: --params names {', '.join(missing)}, but the shader has no "
+                "const, #define or uniform of that name (parameters are float or vecN values)"
+            )
+
+    def comment(self, node: Node) -> str:
+        row = node.start_point[0]
+        return f"  # {row + 1}: {self.lines[row].strip()}"
+
+    # --- functions and the program -------------------------------------------------------------
+
+    def function_source(self, info: FunctionInfo, unit: Unit) -> list[str]:
+        writer = FunctionWriter(self.lines, unit.functions, self.globals, unit.helpers)
+        writer.filename = self.filename
+        body = writer.body(info)
+        self.issues += writer.issues
+        return body
+
+    def program_source(self, unit: Unit) -> list[str]:
+        entry = unit.functions.get("mainImage") or unit.functions.get("main")
+        if entry is None:
+            self.issues.append(Issue(1, 1, "no entry point", "define void mainImage(out vec4 fragColor, in vec2 fragCoord)"))
+            return []
+        setup = [f"{python_name(d.glsl)} = p.{d.key}" for d in self.params]
+        fn = _program_name(self.name)
+        names = [python_name(d.glsl) for d in self.params] + self.mutable
+        lines = [
+            f"@dx.program(params=PARAMS, size=SIZE, name={self.name!r})",
+            f"def {fn}(x, y, p):",
+            f'    """{self.name} at pixel (x, y) (layout pixels, y down); returns fragColor.rgb."""',
+        ]
+        if entry.name == "main":
+            names.append("gl_FragCoord")
+        if names:
+            lines.append(f"    global {', '.join(dict.fromkeys(names))}")
+        lines += [f"    {s}" for s in setup + self.in_program]
+        coord = "dx.vec2(x, SIZE[1] - y)"  # Shadertoy's y points up
+        if entry.name == "main":
+            lines.append(f"    gl_FragCoord = dx.vec4(x, SIZE[1] - y, 0.5, 1.0)")
+            out = unit.outputs[0] if unit.outputs else None
+            if out is None:
+                self.issues.append(Issue(1, 1, "main() writes no `out vec4`", "declare out vec4 fragColor;"))
+                return []
+            lines += [f"    {entry.py}()", f"    return {python_name(out)}.rgb"]
+            return lines
+        args = [coord if p.type == "vec2" and p.qualifier == "in" else zero_of(p.type) for p in entry.params]
+        lines.append(f"    result = {entry.py}({', '.join(args)})")
+        outs = entry.outs
+        color = "result" if len(outs) == 1 and entry.type == "void" else f"result[{0 if entry.type == 'void' else 1}]"
+        lines.append(f"    return {color}.rgb")
+        return lines
+
+    def assemble(self, functions: list[list[str]], program: list[str]) -> str:
+        head = [
+            f'"""{self.name}: a dirax program imported from {self.filename} by `dirax import`.',
+            "",
+            "One Python statement per GLSL statement; the comment after each is the GLSL line it",
+            "came from. Control flow on traced values is traced: both sides of an `if` run and",
+            "`gl.where(mask, new, old)` keeps the side that applies per pixel (see docs/glsl.md).",
+            '"""',
+            "",
+            "import dirax as dx",
+            "from dirax.glsl import runtime as gl",
+            "",
+            f"SIZE = {tuple(self.size)!r}  # the layout: iResolution.xy",
+            "iResolution = dx.vec3(float(SIZE[0]), float(SIZE[1]), 1.0)",
+            *self.top.lines,
+            "",
+            "PARAMS = {",
+            *[self.param_line(d) for d in self.params],
+            "}",
+        ]
+        parts = ["\n".join(head)] + ["\n".join(f) for f in functions] + ["\n".join(program)]
+        return "\n\n\n".join(parts) + "\n"
+
+    def param_line(self, d: ParamDecl) -> str:
+        default = d.default if re.fullmatch(r"-?[\d.e+-]+|\([^()]*\)", d.default) else f"gl.default({d.default})"
+        if d.lo == "gl.around":
+            bounds = f"*gl.around({default})"
+        else:
+            bounds = f"{d.lo!r}, {d.hi!r}"
+        where = f"  # {d.line + 1}: {self.lines[d.line].strip()}" if d.line >= 0 else "  # seconds"
+        return f"    {d.key!r}: dx.param({default}, {bounds}),{where}"
+
+
+def _tuple(bound, n: int) -> tuple[float, ...]:
+    return tuple(bound) if isinstance(bound, tuple) else (float(bound),) * n
+
+
+def _program_name(name: str) -> str:
+    stem = re.sub(r"\W", "_", name)
+    return (stem if stem.isidentifier() else "shader") + "_image"
+
+
+class FunctionWriter(StatementWriter):
+    """One user function as a Python `def` (returns and out parameters handled)."""
+
+    filename = "<glsl>"
+
+    def body(self, info: FunctionInfo) -> list[str]:
+        self.scopes = [{}]
+        self.taken |= {"result", "live"}
+        params = [self.declare(p.name, p.type) for p in info.params]
+        body_node = info.node.child_by_field_name("body")
+        statements = _named(body_node)
+        returns = [n for n in _walk(body_node) if n.type == "return_statement"]
+        last = statements[-1] if statements and statements[-1].type == "return_statement" else None
+        early = any(r is not last for r in returns)
+        if early:
+            self.returns = ("result", info.type)
+            self.flags.append("live")
+            if info.type != "void":
+                self.emit(f"result = {zero_of(info.type)}")
+            self.emit("live = True")
+        for statement in statements if early or last is None else statements[:-1]:
+            self.statement(statement)  # in the scope of the parameters
+        if not early and last is not None:
+            self._st_return_statement(last)
+        outs = [self.scopes[0][info.params[i].name].py for i in info.outs]
+        value = "result" if early else self.final_return
+        returned = ([value] if info.type != "void" else []) + outs
+        if returned:
+            self.emit(f"return {', '.join(r for r in returned if r is not None)}")
+        row = info.node.start_point[0]
+        signature = f"def {info.py}({', '.join(params)}):  # {row + 1}: {self.lines_of(row)}"
+        declared = sorted(self.assigned_globals)
+        lines = [signature] + ([f"    global {', '.join(declared)}"] if declared else [])
+        return lines + (self.lines or ["    pass"])
+
+    def lines_of(self, row: int) -> str:
+        return self.source_lines[row].strip()
+
+    def call_user(self, node: Node, name: str, args: list[Node]) -> Value:
+        info = self.functions[name]
+        if len(args) != len(info.params):
+            self.refuse(node, f"{name} takes {len(info.params)} arguments, got {len(args)}", "fix the call")
+            return Value("0.0", "float", True)
+        values = [self.expr(a) for a in args]
+        call = f"{info.py}({', '.join(v.text for v in values)})"
+        if not info.outs:
+            return Value(call, info.type, False)
+        tmp = self.fresh("r")
+        self.emit(f"{tmp} = {call}", node)
+        first = 0 if info.type == "void" else 1
+        single = info.type == "void" and len(info.outs) == 1
+        for k, i in enumerate(info.outs):
+            self.store(args[i], tmp if single else f"{tmp}[{first + k}]", node)
+        return Value(f"{tmp}[0]" if info.type != "void" else "None", info.type, False)
