@@ -411,3 +411,9 @@ def around(value) -> tuple[float, float]:
     values = value if isinstance(value, tuple) else (value,)
     spread = max([1.0, *(abs(v) for v in values)])
     return (min(values) - spread, max(values) + spread)
+
+
+def displayed(color):
+    """dirax's export wrapper `dx_display` (NaN -> 0, clamped to [0, 1]) is what `dirax
+    render` does when it writes an image, so the imported program leaves it to dirax."""
+    return color

@@ -20,13 +20,21 @@ from dataclasses import dataclass, field
 from tree_sitter import Node
 
 from dirax.backends.glsl import HELPERS
+from dirax.backends.glsl_shader import DISPLAY
 from dirax.errors import GlslImportError
 from dirax.glsl.annotations import Annotation, annotation, layout_size
 from dirax.glsl.expressions import REFUSED_CALLS, Issue, Sym, Value, parse, python_name, text_of
 from dirax.glsl.statements import FunctionInfo, Param, StatementWriter, zero_of
 
-# dirax's own export helpers, recognised by their exact text, become the op they print
-KNOWN_HELPERS = {"dx_pow": "dx.pow", "dx_sqrt": "dx.sqrt", "dx_log": "dx.log", "dx_atan2": "dx.atan2"}
+# dirax's own export helpers, recognised by their exact text, become the op they print;
+# dx_display is the conversion `dirax render` applies itself when it writes an image
+KNOWN_HELPERS = {
+    "dx_pow": ("dx.pow", HELPERS["dx_pow"]),
+    "dx_sqrt": ("dx.sqrt", HELPERS["dx_sqrt"]),
+    "dx_log": ("dx.log", HELPERS["dx_log"]),
+    "dx_atan2": ("dx.atan2", HELPERS["dx_atan2"]),
+    "dx_display": ("gl.displayed", DISPLAY),
+}
 SHADERTOY_UNIFORMS = frozenset(
     {"iResolution", "iTime", "iTimeDelta", "iFrame", "iMouse", "iDate", "iFrameRate", "iSampleRate"}
 )
@@ -55,7 +63,7 @@ def _normalised(code: str) -> str:
 
 
 def _is_known_helper(name: str, node: Node) -> bool:
-    return name in KNOWN_HELPERS and _normalised(text_of(node)) == _normalised(HELPERS[name])
+    return name in KNOWN_HELPERS and _normalised(text_of(node)) == _normalised(KNOWN_HELPERS[name][1])
 
 
 class Translator:
@@ -144,7 +152,7 @@ class Translator:
         declarator = node.child_by_field_name("declarator")
         name = text_of(declarator.child_by_field_name("declarator"))
         if _is_known_helper(name, node):
-            unit.helpers[name] = KNOWN_HELPERS[name]
+            unit.helpers[name] = KNOWN_HELPERS[name][0]
             return
         params: list[Param] = []
         for p in _named(declarator.child_by_field_name("parameters")):
