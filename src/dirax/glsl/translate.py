@@ -77,11 +77,11 @@ class Translator:
         self.wanted = list(params)
         self.issues: list[Issue] = []
         self.tree = parse(source)
-        comments = [text_of(c) for c in _walk(self.tree.root_node) if c.type == "comment"]
+        nodes = list(_walk(self.tree.root_node))
+        comments = [text_of(c) for c in nodes if c.type == "comment"]
         self.size = tuple(size) if size is not None else layout_size(comments) or (256, 256)
-        self.uses_time = any(
-            n.type == "identifier" and text_of(n) == "iTime" for n in _walk(self.tree.root_node)
-        )
+        self.syntax_errors(nodes)
+        self.time_uses = [n for n in nodes if n.type == "identifier" and text_of(n) == "iTime"]
 
     def refuse(self, node: Node, what: str, advice: str) -> None:
         self.issues.append(Issue(node.start_point[0] + 1, node.start_point[1] + 1, what, advice))
@@ -96,7 +96,6 @@ class Translator:
 
     def collect(self) -> Unit:
         unit = Unit()
-        self.syntax_errors()
         for node in _named(self.tree.root_node):
             kind = node.type
             if kind == "preproc_def":
@@ -116,16 +115,17 @@ class Translator:
                 self.refuse(node, f"`{text_of(node).splitlines()[0]}` at file scope", "remove it")
         return unit
 
-    def syntax_errors(self) -> None:
-        for node in _walk(self.tree.root_node):
-            if node.type == "ERROR" or node.is_missing:
+    def syntax_errors(self, nodes: list[Node]) -> None:
+        for node in nodes:
+            precision = node.parent is not None and text_of(node.parent).startswith("precision")
+            if node.type == "ERROR" or (node.is_missing and not precision):
                 shown = text_of(node).splitlines()[0][:40] if text_of(node) else node.type
                 self.refuse(node, f"GLSL syntax error near `{shown}`", "fix the shader so it compiles")
 
     def global_declaration(self, node: Node, unit: Unit) -> None:
         type_node = node.child_by_field_name("type")
         declarators = node.children_by_field_name("declarator")
-        if type_node is None or not declarators:
+        if type_node is None or not declarators or text_of(node).startswith("precision"):
             return  # `precision highp float;` and prototypes
         glsl_type = text_of(type_node)
         words = {text_of(c) for c in node.children if not c.is_named or c.type == "type_qualifier"}
@@ -172,6 +172,24 @@ class Translator:
         }
         info = FunctionInfo(name, python_name(name), text_of(node.child_by_field_name("type")), params, node, calls)
         unit.functions[name] = info
+
+    def reads_time(self, use: Node, unit: Unit) -> bool:
+        """Whether this use of iTime can change the picture: any use but an argument to a
+        user function whose parameter there is never read (dirax's `animate(color, pos, t)`)."""
+        arguments = use.parent
+        if arguments is not None and arguments.type == "declaration":
+            return False  # `uniform float iTime;` itself
+        if arguments is None or arguments.type != "argument_list":
+            return True
+        callee = unit.functions.get(text_of(arguments.parent.child_by_field_name("function")))
+        if callee is None:
+            return True
+        position = _named(arguments).index(use)
+        if position >= len(callee.params):
+            return True
+        name = callee.params[position].name
+        body = callee.node.child_by_field_name("body")
+        return any(n.type == "identifier" and text_of(n) == name for n in _walk(body))
 
     def check_recursion(self, unit: Unit) -> None:
         """Refuse every function that can reach itself through calls (it cannot be inlined)."""
@@ -224,9 +242,18 @@ class ModuleWriter(Translator):
         self.top.scopes = [{}]
         self.in_program: list[str] = []  # globals assigned when the program runs
         self.mutable: list[str] = []
-        if self.uses_time:
+        if any(self.reads_time(use, unit) for use in self.time_uses):
             self.globals["iTime"] = Sym("iTime", "float", False)
             self.params.append(ParamDecl("iTime", "iTime", "0.0", *TIME_RANGE, -1))
+        else:  # never read (e.g. only passed on to a parameter nobody reads): a constant
+            self.globals["iTime"] = Sym("iTime", "float", True)
+            self.top.lines.append("iTime = 0.0  # the shader's picture does not depend on iTime")
+        for out in unit.outputs:  # a main() shader's `out vec4 fragColor;`
+            self.globals[out] = Sym(python_name(out), "vec4", False)
+            self.mutable.append(python_name(out))
+            self.in_program.append(f"{python_name(out)} = gl.vec(4, 0.0)")
+        if "main" in unit.functions:
+            self.globals["gl_FragCoord"] = Sym("gl_FragCoord", "vec4", False)
         for node, *rest in sorted(self.top_level(unit), key=lambda item: item[0].start_byte):
             rest[0](node, *rest[1:])
         self.check_wanted()
