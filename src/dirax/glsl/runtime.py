@@ -66,12 +66,29 @@ def where(cond, new, old):
         return Mat(tuple(where(cond, a, b) for a, b in pairs))
     if isinstance(cond, Vec):  # mix(a, b, bvec) picks per component
         return dx.select(cond, new, old)
+    if _is_boolean(new) and _is_boolean(old):
+        return _select_bool(cond, new, old)
     if isinstance(new, Vec) or isinstance(old, Vec):
         n = len(new) if isinstance(new, Vec) else len(old)
         a = new if isinstance(new, Vec) else Vec(*(new,) * n)
         b = old if isinstance(old, Vec) else Vec(*(old,) * n)
         return Vec(*(dx.select(cond, u, v) for u, v in zip(a, b, strict=True)))
     return dx.select(cond, new, old)
+
+
+def _is_boolean(value) -> bool:
+    return isinstance(value, bool | np.bool_) or (isinstance(value, Expr) and value.is_bool)
+
+
+def _select_bool(cond, a, b):
+    """cond ? a : b on booleans, staying boolean: (cond && a) || (!cond && b)."""
+    if is_const(a) and is_const(b):
+        return a if bool(a) == bool(b) else (cond if bool(a) else not_(cond))
+    if is_const(a):
+        return either(cond, b) if bool(a) else both(not_(cond), b)
+    if is_const(b):
+        return either(not_(cond), a) if bool(b) else both(cond, a)
+    return dx.select(cond, a, b)
 
 
 # --- vectors, swizzles, conversions ------------------------------------------------------------

@@ -87,9 +87,14 @@ class Translator:
         self.issues.append(Issue(node.start_point[0] + 1, node.start_point[1] + 1, what, advice))
 
     def trailing_comment(self, node: Node) -> str:
-        row = node.end_point[0]
+        """The `//` comment after `node` on its last line (a #define ends after its newline)."""
+        row, column = node.end_point
+        if column == 0 and row > node.start_point[0]:
+            row, column = row - 1, len(self.lines[row - 1])
         line = self.lines[row] if row < len(self.lines) else ""
-        at = line.find("//", node.end_point[1] if node.end_point[0] == row else 0)
+        if node.type == "preproc_def":
+            column = 0  # the comment is part of the #define's value text
+        at = line.find("//", column)
         return line[at:] if at >= 0 else ""
 
     # --- the top level --------------------------------------------------------------------
@@ -100,7 +105,8 @@ class Translator:
             kind = node.type
             if kind == "preproc_def":
                 value = node.child_by_field_name("value")
-                unit.defines.append((text_of(node.child_by_field_name("name")), node, text_of(value).strip() if value else "1"))
+                text = re.sub(r"//.*|/\*.*?\*/", "", text_of(value)).strip() if value else "1"
+                unit.defines.append((text_of(node.child_by_field_name("name")), node, text))
             elif kind == "preproc_function_def":
                 self.refuse(node, "a #define with arguments (a macro)", "write it as a function")
             elif kind in ("preproc_call", "preproc_directive"):
