@@ -67,6 +67,7 @@ if TYPE_CHECKING:
         UnsupportedOpError,
     )
     from dirax.export import export_glsl, export_glsl_animation
+    from dirax.glsl import from_glsl
     from dirax.learn.features import TracedProgram, trace
     from dirax.optimize import metrics
     from dirax.optimize.session import FitInterrupted, FitResult, fit
@@ -128,6 +129,7 @@ _SOURCES: dict[str, tuple[str, ...]] = {
         "UnsupportedOpError",
     ),
     "dirax.export": ("export_glsl", "export_glsl_animation"),
+    "dirax.glsl": ("from_glsl",),
     "dirax.learn.features": ("TracedProgram", "trace"),
     "dirax.optimize": ("metrics",),
     "dirax.optimize.session": ("FitInterrupted", "FitResult", "fit"),
@@ -223,6 +225,7 @@ __all__ = [
     "export_glsl",
     "export_glsl_animation",
     "floor",
+    "from_glsl",
     "fract",
     "jax_function",
     "length",

@@ -26,6 +26,7 @@ from dirax.errors import DiraxError, ParamError, ProgramLoadError
 from dirax.program import Program
 from dirax.shaders import BUILTINS
 
+GLSL_SUFFIX = ".glsl"  # a SHADER ending so is imported from GLSL
 REMOVED_KEY = "$removed"  # params.json: components pruned away (dirax render honours it)
 
 _JSON_KINDS = {
@@ -39,9 +40,12 @@ _JSON_KINDS = {
 
 
 def load_program(spec: str) -> Program:
-    """The program a spec names: a built-in name, `path.py` or `path.py:name`."""
+    """The program a spec names: a built-in name, `path.py`, `path.py:name` or `path.glsl`
+    (a Shadertoy-style shader, imported by `dirax.glsl`)."""
     if spec in BUILTINS:
         return BUILTINS[spec]
+    if spec.lower().endswith(GLSL_SUFFIX):
+        return _glsl_program(Path(spec))
     path, name = _split(spec)
     if path is None:
         raise ProgramLoadError(
@@ -50,6 +54,15 @@ def load_program(spec: str) -> Program:
         )
     programs = _programs_in(path)
     return _pick(programs, path, name)
+
+
+def _glsl_program(path: Path) -> Program:
+    from dirax.glsl import load_glsl
+
+    if not path.is_file():
+        what = "is a folder, not a file" if path.is_dir() else "does not exist"
+        raise ProgramLoadError(f"cannot load {str(path)!r}: the GLSL file {what}")
+    return load_glsl(path)
 
 
 def _split(spec: str) -> tuple[Path | None, str | None]:
@@ -181,7 +194,12 @@ def read_params(path: str) -> dict:
 
 def _is_program_spec(source: str) -> bool:
     head, sep, tail = source.rpartition(":")
-    return source in BUILTINS or source.endswith(".py") or (bool(sep) and head.endswith(".py"))
+    return (
+        source in BUILTINS
+        or source.endswith(".py")
+        or source.lower().endswith(GLSL_SUFFIX)
+        or (bool(sep) and head.endswith(".py"))
+    )
 
 
 def _fit_program(folder: Path, spec: str | None) -> Program:
