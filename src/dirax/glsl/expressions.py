@@ -11,12 +11,15 @@ from __future__ import annotations
 
 import keyword
 import re
+import warnings
 from dataclasses import dataclass
 
 import tree_sitter_glsl
 from tree_sitter import Language, Node, Parser
 
-_LANGUAGE = Language(tree_sitter_glsl.language())
+with warnings.catch_warnings():  # tree-sitter-glsl 0.2 hands over its grammar as an int
+    warnings.simplefilter("ignore", DeprecationWarning)
+    _LANGUAGE = Language(tree_sitter_glsl.language())
 
 # Python names an identifier must not take (the generated module's imports, Python's own).
 RESERVED = frozenset({"dx", "gl", "p", "x", "y", "SIZE", "PARAMS", "None", "True", "False"})
