@@ -251,7 +251,7 @@ class ModuleWriter(Translator):
         if any(self.reads_time(use, unit) for use in self.time_uses):
             self.globals["iTime"] = Sym("iTime", "float", False)
             self.params.append(ParamDecl("iTime", "iTime", "0.0", *TIME_RANGE, -1))
-        else:  # never read (e.g. only passed on to a parameter nobody reads): a constant
+        elif self.time_uses:  # never read (only passed on to a parameter nobody reads)
             self.globals["iTime"] = Sym("iTime", "float", True)
             self.top.lines.append("iTime = 0.0  # the shader's picture does not depend on iTime")
         for out in unit.outputs:  # a main() shader's `out vec4 fragColor;`
@@ -338,6 +338,8 @@ class ModuleWriter(Translator):
         lo, hi = (note.lo, note.hi) if note is not None else (-1.0, 1.0)
         if note is not None and note.default is not None:
             default = note.default
+            if n > 1 and not isinstance(default, tuple):
+                default = (default,) * n
         else:
             mid = [(a + b) / 2 for a, b in zip(_tuple(lo, n), _tuple(hi, n), strict=True)]
             default = mid[0] if n == 1 else tuple(mid)
@@ -435,9 +437,7 @@ class ModuleWriter(Translator):
             "iResolution = dx.vec3(float(SIZE[0]), float(SIZE[1]), 1.0)",
             *self.top.lines,
             "",
-            "PARAMS = {",
-            *[self.param_line(d) for d in self.params],
-            "}",
+            *(["PARAMS = {", *[self.param_line(d) for d in self.params], "}"] if self.params else ["PARAMS: dict = {}"]),
         ]
         parts = ["\n".join(head)] + ["\n".join(f) for f in functions] + ["\n".join(program)]
         return "\n\n\n".join(parts) + "\n"
