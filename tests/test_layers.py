@@ -19,8 +19,9 @@ Layers, bottom to top (rank; two layers of one rank may not import each other):
     5 api          compile (the one path through transforms and backends) and the user-facing
                    objects: program, gradients, jax_api, random_variables, raymarching,
                    smoothing, export
-    6 apps         optimize, tune, view, scenes, shaders, audio, learn, scale, loader (it
-                   resolves SHADER names against the built-in shaders), and the package
+    6 apps         optimize, tune, view, scenes, shaders, audio, learn, scale, glsl (GLSL
+                   import), loader (it resolves SHADER names against the built-in shaders
+                   and .glsl files), and the package
                    façade `dirax/__init__.py` (it exports fit, tune_smoothing, scene)
     7 cli          cli.py / cli/ and the cli_*.py modules: the only ones that parse arguments
 
@@ -83,6 +84,7 @@ TOP_LEVEL_LAYERS = {
             "learn",
             "scale",
             "loader",
+            "glsl",  # GLSL import: writes Python that calls the DSL; loader uses it for .glsl
             "__init__",
         ),
         "apps",
