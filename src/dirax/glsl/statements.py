@@ -165,7 +165,7 @@ class StatementWriter(ExpressionWriter):
 
     def assign(self, py: str, value: str, node: Node) -> None:
         mask = self.mask()
-        masked = value if mask is None else f"gl.where({mask}, {value}, {py})"
+        masked = _bare(value) if mask is None else f"gl.where({mask}, {value}, {py})"
         self.emit(f"{py} = {masked}", node)
 
     # --- statements -------------------------------------------------------------------------
@@ -275,7 +275,7 @@ class StatementWriter(ExpressionWriter):
                 self.refuse(decl, "an array", "use separate variables or a vector")
                 return
             py = self.declare(text_of(name_node), glsl_type, const and value.const)
-            self.emit(f"{py} = {value.text}", node)
+            self.emit(f"{py} = {_bare(value.text)}", node)
         elif decl.type == "identifier":
             py = self.declare(text_of(decl), glsl_type)
             self.emit(f"{py} = {zero_of(glsl_type)}", node)
@@ -396,6 +396,18 @@ class StatementWriter(ExpressionWriter):
         is_float = "False" if glsl_type in ("int", "uint") else "True"
         values = f'gl.loop_values({start.text}, "{op}", {bound.text}, {step}, {is_float})'
         return name, glsl_type, values
+
+
+def _bare(text: str) -> str:
+    """`text` without the brackets around all of it (an assignment needs none)."""
+    if text.startswith("(") and text.endswith(")"):
+        depth = 0
+        for i, ch in enumerate(text):
+            depth += (ch == "(") - (ch == ")")
+            if depth == 0 and i < len(text) - 1:
+                return text
+        return text[1:-1]
+    return text
 
 
 def _paren(text: str) -> str:
