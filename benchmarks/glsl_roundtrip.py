@@ -37,7 +37,11 @@ def round_trip(name: str, flavour: str, across: int) -> dict:
     a, b = resampled(program, size), resampled(imported, size)
     scalar = program.output_size == 0
     render = float(
-        np.nanmax(np.abs(as_rgb(a.render(*size, backend="numpy"), scalar) - b.render(*size, backend="numpy")))
+        np.nanmax(
+            np.abs(
+                as_rgb(a.render(*size, backend="numpy"), scalar) - b.render(*size, backend="numpy")
+            )
+        )
     )
     worst, worst_param = 0.0, ""
     for spec in program.params:
@@ -47,7 +51,15 @@ def round_trip(name: str, flavour: str, across: int) -> dict:
         if error > worst:
             worst, worst_param = error, spec.name
     seconds = time.perf_counter() - start
-    return dict(name=name, flavour=flavour, params=same_params, render=render, grad=worst, worst=worst_param, seconds=seconds)
+    return dict(
+        name=name,
+        flavour=flavour,
+        params=same_params,
+        render=render,
+        grad=worst,
+        worst=worst_param,
+        seconds=seconds,
+    )
 
 
 def main() -> None:
@@ -62,7 +74,9 @@ def main() -> None:
         row = round_trip(name, flavour, args.size)
         rows.append(row)
         tqdm.write(str(row))
-    print("\n| built-in | flavour | params equal | max render diff | max rel. Aδ grad diff (param) | s |")
+    print(
+        "\n| built-in | flavour | params | max render diff | max rel. Aδ diff (param) | s |"
+    )
     print("|---|---|---|---|---|---|")
     for r in rows:
         print(

@@ -31,5 +31,7 @@ def test_import_to_stdout_and_glsl_as_shader(tmp_path, capsys):
     assert main(["import", str(HEART), "-o", "-"]) == 0
     assert capsys.readouterr().out.startswith('"""heart: a dirax program imported from')
     png = tmp_path / "heart.png"
-    assert main(["render", str(HEART), "-o", str(png), "--size", "16x16", "--backend", "numpy"]) == 0
+    assert (
+        main(["render", str(HEART), "-o", str(png), "--size", "16x16", "--backend", "numpy"]) == 0
+    )
     assert Image.open(png).size == (16, 16)

@@ -55,7 +55,9 @@ def _rings(draw):
 def _square(draw):
     c, h, a = (16, 16), 9, 0.3
     corners = [(-h, -h), (h, -h), (h, h), (-h, h)]
-    turn = [(x * math.cos(a) - y * math.sin(a), x * math.sin(a) + y * math.cos(a)) for x, y in corners]
+    turn = [
+        (x * math.cos(a) - y * math.sin(a), x * math.sin(a) + y * math.cos(a)) for x, y in corners
+    ]
     draw.polygon([(c[0] + x, c[1] + y) for x, y in turn], fill=(60, 170, 110))
 
 
@@ -67,7 +69,10 @@ DRAWINGS = {
     "raymarch_sphere": lambda d: _disc(d, (8, 9, 26, 27), (60, 130, 220)),
     "rings": _rings,
     "rotated_square": _square,
-    "sdf_shapes": lambda d: (_disc(d, (4, 8, 16, 20), (230, 90, 50)), d.rectangle((18, 16, 27, 22), fill=(230, 90, 50))),
+    "sdf_shapes": lambda d: (
+        _disc(d, (4, 8, 16, 20), (230, 90, 50)),
+        d.rectangle((18, 16, 27, 22), fill=(230, 90, 50)),
+    ),
 }
 
 

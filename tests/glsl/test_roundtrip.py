@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import dirax as dx
-from tests.glsl.helpers import as_rgb, relative, small_size
 from dirax.optimize.space import resampled
 from dirax.shaders import BUILTINS
+from tests.glsl.helpers import as_rgb, relative, small_size
 
 ACROSS = 10
 # dx.raymarch records its loop so that Aδ differentiates the loop as a whole (Eqs. 3.6, 3.10);
@@ -53,7 +53,11 @@ def test_builtin_round_trip_has_the_same_adelta_gradient(imported, name):
     spec = program.params[-1]
     size = small_size(program, ACROSS)
     a, b = resampled(program, size), resampled(back, size)
-    expected = as_rgb(a.gradient_map(None, spec.name, *size, backend="numpy"), program.output_size == 0, spec.is_vector)
+    expected = as_rgb(
+        a.gradient_map(None, spec.name, *size, backend="numpy"),
+        program.output_size == 0,
+        spec.is_vector,
+    )
     got = np.asarray(b.gradient_map(None, spec.name, *size, backend="numpy"), np.float64)
     assert relative(expected, got) < 1e-3, spec.name
 

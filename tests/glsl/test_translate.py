@@ -32,7 +32,9 @@ def image(body: str, head: str = "") -> str:
 
 
 def test_fragcoord_iresolution_and_swizzles():
-    got = render(image("vec2 uv = fragCoord / iResolution.xy;\nfragColor = vec4(uv.yx, uv.x * 0.5, 1.0);"))
+    got = render(
+        image("vec2 uv = fragCoord / iResolution.xy;\nfragColor = vec4(uv.yx, uv.x * 0.5, 1.0);")
+    )
     fx, fy = coords()
     np.testing.assert_allclose(got, np.stack([fy / H, fx / W, fx / W * 0.5], -1), rtol=1e-6)
 
@@ -135,39 +137,44 @@ def test_matrices_are_column_major():
 def test_builtins_match_numpy():
     body = """float x = fragCoord.x / 8.0;
     vec3 a = vec3(atan(x, 0.5) + atan(x), pow(x, 1.5) + exp(x) - log(x + 1.0), sqrt(x));
-    a += vec3(abs(x - 0.5) + sign(x - 0.5), floor(3.0 * x) + ceil(3.0 * x) + fract(3.0 * x), mod(-x, 0.3));
+    a += vec3(abs(x - 0.5) + sign(x - 0.5), floor(3.0 * x) + ceil(3.0 * x) + fract(3.0 * x),
+              mod(-x, 0.3));
     a += vec3(min(x, 0.3) + max(x, 0.6), clamp(x, 0.2, 0.7) + mix(1.0, 3.0, x), step(0.5, x));
-    a += vec3(smoothstep(0.2, 0.8, x), length(vec2(x, 1.0)) + distance(vec2(x), vec2(1.0)), dot(vec2(x, 2.0), vec2(3.0, x)));
-    a += cross(vec3(x, 1.0, 0.0), vec3(0.0, 1.0, x)) + normalize(vec3(x, 1.0, 2.0)) + reflect(vec3(x, 1.0, 0.0), vec3(0.0, 1.0, 0.0));
+    a += vec3(smoothstep(0.2, 0.8, x), length(vec2(x, 1.0)) + distance(vec2(x), vec2(1.0)),
+              dot(vec2(x, 2.0), vec2(3.0, x)));
+    a += cross(vec3(x, 1.0, 0.0), vec3(0.0, 1.0, x)) + normalize(vec3(x, 1.0, 2.0))
+        + reflect(vec3(x, 1.0, 0.0), vec3(0.0, 1.0, 0.0));
     fragColor = vec4(a + vec3(sin(x) * cos(x) + tan(x)), 1.0);"""
     x = coords()[0] / 8.0
     t = np.clip((x - 0.2) / 0.6, 0, 1)
     n = np.stack([x, np.ones_like(x), 2 * np.ones_like(x)], -1)
     n /= np.linalg.norm(n, axis=-1, keepdims=True)
-    expected = np.stack(
-        [
-            np.arctan2(x, 0.5) + np.arctan(x) + abs(x - 0.5) + np.sign(x - 0.5) + np.minimum(x, 0.3)
-            + np.maximum(x, 0.6) + t * t * (3 - 2 * t) + 1 * x - 0,
-            x**1.5 + np.exp(x) - np.log(x + 1) + np.floor(3 * x) + np.ceil(3 * x) + (3 * x) % 1
-            + np.clip(x, 0.2, 0.7) + 1 + 2 * x + np.hypot(x, 1) + np.sqrt(2) * abs(x - 1) + x * x - 0
-            + (-1.0),
-            np.sqrt(x) + np.mod(-x, 0.3) + (x >= 0.5) + 3 * x + 2 * x + x - 0,
-        ],
-        -1,
-    )
     cross = np.stack([x * 1 - 0 * 1, 0 * 0 - x * x, x * 1 - 1 * 0], -1)
     reflect = np.stack([x, -np.ones_like(x), np.zeros_like(x)], -1)
     base = np.stack(
         [
-            np.arctan2(x, 0.5) + np.arctan(x) + abs(x - 0.5) + np.sign(x - 0.5) + np.minimum(x, 0.3)
-            + np.maximum(x, 0.6) + t * t * (3 - 2 * t),
-            x**1.5 + np.exp(x) - np.log(x + 1) + np.floor(3 * x) + np.ceil(3 * x) + (3 * x) % 1
-            + np.clip(x, 0.2, 0.7) + 1 + 2 * x + np.hypot(x, 1) + np.sqrt(2) * abs(x - 1),
+            np.arctan2(x, 0.5)
+            + np.arctan(x)
+            + abs(x - 0.5)
+            + np.sign(x - 0.5)
+            + np.minimum(x, 0.3)
+            + np.maximum(x, 0.6)
+            + t * t * (3 - 2 * t),
+            x**1.5
+            + np.exp(x)
+            - np.log(x + 1)
+            + np.floor(3 * x)
+            + np.ceil(3 * x)
+            + (3 * x) % 1
+            + np.clip(x, 0.2, 0.7)
+            + 1
+            + 2 * x
+            + np.hypot(x, 1)
+            + np.sqrt(2) * abs(x - 1),
             np.sqrt(x) + np.mod(-x, 0.3) + (x >= 0.5) + 3 * x + 2 * x,
         ],
         -1,
     )
-    del expected
     expected = base + cross + n + reflect + (np.sin(x) * np.cos(x) + np.tan(x))[..., None]
     np.testing.assert_allclose(render(image(body)), expected, rtol=2e-5, atol=2e-5)
 

@@ -18,7 +18,9 @@ from dirax.program import Program
 __all__ = ["from_glsl", "glsl_to_python", "load_glsl"]
 
 
-def glsl_to_python(source: str, params=(), size=None, name: str = "shader", filename="<glsl>") -> str:
+def glsl_to_python(
+    source: str, params=(), size=None, name: str = "shader", filename="<glsl>"
+) -> str:
     """The Python source of the dirax program that `source` (GLSL) is; GlslImportError lists
     every construct it cannot import, with its line and column."""
     from dirax.glsl.translate import ModuleWriter
@@ -28,7 +30,9 @@ def glsl_to_python(source: str, params=(), size=None, name: str = "shader", file
     return ModuleWriter(source, name, params, size, filename).python()
 
 
-def from_glsl(source: str, params=(), size=None, name: str | None = None, filename="<glsl>") -> Program:
+def from_glsl(
+    source: str, params=(), size=None, name: str | None = None, filename="<glsl>"
+) -> Program:
     """A Shadertoy-style fragment shader (`mainImage(out vec4, in vec2)`) as a dirax program.
 
     `params` names consts / #defines to make parameters (besides uniforms and globals whose

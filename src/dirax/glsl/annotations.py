@@ -75,4 +75,3 @@ def layout_size(comments: list[str]) -> tuple[int, int] | None:
             if match:
                 return int(match.group(1)), int(match.group(2))
     return None
-

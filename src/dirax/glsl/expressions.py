@@ -1,3 +1,5 @@
+# tree-sitter types every field child as optional; the grammar guarantees the fields read here
+# mypy: disable-error-code="union-attr, arg-type"
 """GLSL expressions -> Python expressions over the DSL (part of `dirax.glsl.translate`).
 
 Walks one tree-sitter expression node and returns its Python text, its GLSL type and whether
@@ -153,6 +155,7 @@ class ExpressionWriter:
     """Translates expressions; the statement writer supplies scope, emission and issues."""
 
     functions: dict  # name -> FunctionInfo (translate.py)
+    issues: list[Issue]  # what was refused so far
     helpers: dict[str, str]  # dirax's export helpers the file defines -> the DSL function
 
     def lookup(self, name: str) -> Sym | None:
@@ -186,10 +189,13 @@ class ExpressionWriter:
 
     def expr_text(self, text: str, at: Node) -> Value:
         """Translate GLSL `text` as an expression; what it refuses is located at `at`."""
-        issues = getattr(self, "issues")
+        issues = self.issues
         before = len(issues)
         value = self.expr(parse_expression(text))
-        moved = [Issue(at.start_point[0] + 1, at.start_point[1] + 1, i.what, i.advice) for i in issues[before:]]
+        moved = [
+            Issue(at.start_point[0] + 1, at.start_point[1] + 1, i.what, i.advice)
+            for i in issues[before:]
+        ]
         issues[before:] = moved
         return value
 
@@ -199,13 +205,21 @@ class ExpressionWriter:
         inner = node.child_by_field_name("type")
         value = node.child_by_field_name("value")
         if value is None or value.type != "unary_expression" or inner is None:
-            return self._refused(node, f"the cast `{_text(node)}`", "use a constructor such as float(x)")
+            return self._refused(
+                node, f"the cast `{_text(node)}`", "use a constructor such as float(x)"
+            )
         op = _text(value.child_by_field_name("operator"))
         if op not in ("+", "-"):
-            return self._refused(node, f"the cast `{_text(node)}`", "use a constructor such as float(x)")
+            return self._refused(
+                node, f"the cast `{_text(node)}`", "use a constructor such as float(x)"
+            )
         a = self.expr_text(_text(inner), node)
         b = self.expr(value.child_by_field_name("argument"))
-        return Value(f"({_operand(a.text)} {op} {_operand(b.text)})", _wider(a.type, b.type), a.const and b.const)
+        return Value(
+            f"({_operand(a.text)} {op} {_operand(b.text)})",
+            _wider(a.type, b.type),
+            a.const and b.const,
+        )
 
     def _refused(self, node: Node, what: str, advice: str) -> Value:
         self.refuse(node, what, advice)
@@ -242,7 +256,11 @@ class ExpressionWriter:
         field = _text(node.child_by_field_name("field"))
         size = vec_size(base.type)
         scalar = "bool" if is_bool(base.type) else "int" if is_int(base.type) else "float"
-        out_type = scalar if len(field) == 1 else f"{scalar[0] if scalar != 'float' else ''}vec{len(field)}"
+        out_type = (
+            scalar
+            if len(field) == 1
+            else f"{scalar[0] if scalar != 'float' else ''}vec{len(field)}"
+        )
         if size >= 2 and re.fullmatch(r"[xyzw]{1,4}|[rgba]{1,4}", field):
             return Value(f"{_operand(base.text)}.{field}", out_type, base.const)
         if re.fullmatch(r"[xyzw]{1,4}|[rgba]{1,4}|[stpq]{1,4}", field):
@@ -315,7 +333,9 @@ class ExpressionWriter:
     def _call_expression(self, node: Node) -> Value:
         callee = node.child_by_field_name("function")
         name = _text(callee)
-        args = [c for c in node.child_by_field_name("arguments").named_children if c.type != "comment"]
+        args = [
+            c for c in node.child_by_field_name("arguments").named_children if c.type != "comment"
+        ]
         if name in REFUSED_CALLS:
             return self._refused(node, f"{name}(...)", REFUSED_CALLS[name])
         if name in self.functions:
@@ -323,11 +343,15 @@ class ExpressionWriter:
         values = [self.expr(a) for a in args]
         const = all(v.const for v in values)
         if name in self.helpers:
-            return Value(f"{self.helpers[name]}({', '.join(v.text for v in values)})", values[0].type, const)
+            return Value(
+                f"{self.helpers[name]}({', '.join(v.text for v in values)})", values[0].type, const
+            )
         out = self._builtin(name, values)
         if out is None:
             return self._refused(
-                node, f"the function {name}(...)", "define it in the shader, or use a supported built-in"
+                node,
+                f"the function {name}(...)",
+                "define it in the shader, or use a supported built-in",
             )
         text, out_type = out
         return Value(text, out_type, const)
@@ -425,7 +449,7 @@ def _closes_at_end(text: str) -> bool:
     """Whether the bracket opening `text` closes at its last character."""
     depth = 0
     for i, ch in enumerate(text):
-        depth += ch in "([" 
+        depth += ch in "(["
         depth -= ch in ")]"
         if depth == 0:
             return i == len(text) - 1

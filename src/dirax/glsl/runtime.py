@@ -284,9 +284,7 @@ def mat(n: int, *args) -> Mat:
     if len(args) == 1 and isinstance(args[0], Mat):
         src = args[0]
         return Mat(
-            tuple(
-                Vec(*(_entry(src, j, i, float(i == j)) for i in range(n))) for j in range(n)
-            )
+            tuple(Vec(*(_entry(src, j, i, float(i == j)) for i in range(n))) for j in range(n))
         )
     items = [to_float(v) for v in _flat(args)]
     if len(items) != n * n:

@@ -1,3 +1,5 @@
+# tree-sitter types every field child as optional; the grammar guarantees the fields read here
+# mypy: disable-error-code="union-attr, arg-type, list-item"
 """GLSL statements -> Python statements over the DSL (part of `dirax.glsl.translate`).
 
 Control flow on traced values is traced, not run. The writer keeps the condition under which
@@ -84,7 +86,9 @@ def contains(node: Node, kinds: tuple[str, ...], stop: tuple[str, ...] = ()) -> 
 class StatementWriter(ExpressionWriter):
     """Writes one function body: scopes, the mask, returns, loops. See the module docstring."""
 
-    def __init__(self, source_lines: list[str], functions: dict, globals_: dict[str, Sym], helpers=None):
+    def __init__(
+        self, source_lines: list[str], functions: dict, globals_: dict[str, Sym], helpers=None
+    ):
         self.source_lines = source_lines
         self.functions = functions
         self.helpers: dict[str, str] = helpers or {}
@@ -339,8 +343,16 @@ class StatementWriter(ExpressionWriter):
             return
         counter, glsl_type, values = header
         body = node.child_by_field_name("body")
-        alive = self.fresh("alive") if contains(body, ("break_statement",), ("for_statement",)) else None
-        going = self.fresh("going") if contains(body, ("continue_statement",), ("for_statement",)) else None
+        alive = (
+            self.fresh("alive")
+            if contains(body, ("break_statement",), ("for_statement",))
+            else None
+        )
+        going = (
+            self.fresh("going")
+            if contains(body, ("continue_statement",), ("for_statement",))
+            else None
+        )
         if alive:
             self.emit(f"{alive} = True")
         self.scopes.append({})
@@ -463,4 +475,3 @@ def _assigns(body: Node, name: str) -> bool:
                 return True
         stack.extend(n.children)
     return False
-

@@ -1,3 +1,5 @@
+# tree-sitter types every field child as optional; the grammar guarantees the fields read here
+# mypy: disable-error-code="union-attr, arg-type"
 """A Shadertoy-style GLSL fragment shader -> the Python source of a dirax program.
 
 The importer's front half (`dirax.glsl`, apps layer): tree-sitter parses the GLSL, and this
@@ -46,7 +48,9 @@ class Unit:
     """What the file's top level declares, in source order."""
 
     defines: list[tuple[str, Node, str]] = field(default_factory=list)  # name, node, value text
-    globals: list[tuple[Node, str, Node, bool]] = field(default_factory=list)  # decl, type, declarator, const
+    globals: list[tuple[Node, str, Node, bool]] = field(
+        default_factory=list
+    )  # decl, type, declarator, const
     uniforms: list[tuple[Node, str, str]] = field(default_factory=list)  # decl, type, name
     outputs: list[str] = field(default_factory=list)  # `out vec4 name;` of a main() shader
     functions: dict[str, FunctionInfo] = field(default_factory=dict)
@@ -63,7 +67,9 @@ def _normalised(code: str) -> str:
 
 
 def _is_known_helper(name: str, node: Node) -> bool:
-    return name in KNOWN_HELPERS and _normalised(text_of(node)) == _normalised(KNOWN_HELPERS[name][1])
+    return name in KNOWN_HELPERS and _normalised(text_of(node)) == _normalised(
+        KNOWN_HELPERS[name][1]
+    )
 
 
 class Translator:
@@ -126,7 +132,9 @@ class Translator:
             precision = node.parent is not None and text_of(node.parent).startswith("precision")
             if node.type == "ERROR" or (node.is_missing and not precision):
                 shown = text_of(node).splitlines()[0][:40] if text_of(node) else node.type
-                self.refuse(node, f"GLSL syntax error near `{shown}`", "fix the shader so it compiles")
+                self.refuse(
+                    node, f"GLSL syntax error near `{shown}`", "fix the shader so it compiles"
+                )
 
     def global_declaration(self, node: Node, unit: Unit) -> None:
         type_node = node.child_by_field_name("type")
@@ -135,7 +143,9 @@ class Translator:
             return  # `precision highp float;` and prototypes
         glsl_type = text_of(type_node)
         words = {text_of(c) for c in node.children if not c.is_named or c.type == "type_qualifier"}
-        words |= set(" ".join(text_of(c) for c in node.children if c.type == "type_qualifier").split())
+        words |= set(
+            " ".join(text_of(c) for c in node.children if c.type == "type_qualifier").split()
+        )
         for decl in declarators:
             if decl.type == "function_declarator":
                 continue  # a prototype
@@ -164,7 +174,10 @@ class Translator:
         for p in _named(declarator.child_by_field_name("parameters")):
             words = text_of(p).split()
             qualifier = next((w for w in words if w in ("in", "out", "inout")), "in")
-            type_node, name_node = p.child_by_field_name("type"), p.child_by_field_name("declarator")
+            type_node, name_node = (
+                p.child_by_field_name("type"),
+                p.child_by_field_name("declarator"),
+            )
             if type_node is None or name_node is None:
                 continue  # `void` parameter lists
             if name_node.type != "identifier":
@@ -176,7 +189,9 @@ class Translator:
             for c in _walk(node.child_by_field_name("body"))
             if c.type == "call_expression"
         }
-        info = FunctionInfo(name, python_name(name), text_of(node.child_by_field_name("type")), params, node, calls)
+        info = FunctionInfo(
+            name, python_name(name), text_of(node.child_by_field_name("type")), params, node, calls
+        )
         unit.functions[name] = info
 
     def reads_time(self, use: Node, unit: Unit) -> bool:
@@ -204,12 +219,15 @@ class Translator:
             while stack:
                 callee = stack.pop()
                 if callee == name:
-                    self.refuse(info.node, f"the function {name} is recursive", "write the recursion as a for loop with a constant bound")
+                    self.refuse(
+                        info.node,
+                        f"the function {name} is recursive",
+                        "write the recursion as a for loop with a constant bound",
+                    )
                     break
                 if callee not in seen:
                     seen.add(callee)
                     stack.extend(c for c in unit.functions[callee].calls if c in unit.functions)
-
 
 
 def _walk(root: Node):
@@ -219,8 +237,6 @@ def _walk(root: Node):
         node = stack.pop()
         yield node
         stack.extend(reversed(node.children))
-
-
 
 
 @dataclass
@@ -300,7 +316,9 @@ class ModuleWriter(Translator):
             name = text_of(decl)
             self.globals[name] = Sym(python_name(name), glsl_type, False)
             self.mutable.append(python_name(name))
-            self.in_program.append(f"{python_name(name)} = {zero_of(glsl_type)}{self.comment(node)}")
+            self.in_program.append(
+                f"{python_name(name)} = {zero_of(glsl_type)}{self.comment(node)}"
+            )
             return
         target = decl.child_by_field_name("declarator")
         if target.type != "identifier":
@@ -354,7 +372,9 @@ class ModuleWriter(Translator):
 
     def param(self, node, name, glsl_type, default_text, note, lo=None, hi=None) -> None:
         if glsl_type not in ("float", "int", "vec2", "vec3", "vec4"):
-            self.refuse(node, f"the {glsl_type} {name} as a parameter", "parameters are float or vecN")
+            self.refuse(
+                node, f"the {glsl_type} {name} as a parameter", "parameters are float or vecN"
+            )
             return
         if lo is None:
             if note is not None:
@@ -362,7 +382,9 @@ class ModuleWriter(Translator):
             else:
                 lo, hi = "gl.around", None
         key = note.name if note is not None and note.name else name
-        self.globals[name] = Sym(python_name(name), "float" if glsl_type == "int" else glsl_type, False)
+        self.globals[name] = Sym(
+            python_name(name), "float" if glsl_type == "int" else glsl_type, False
+        )
         self.params.append(ParamDecl(name, key, default_text, lo, hi, node.start_point[0]))
 
     def check_wanted(self) -> None:
@@ -390,7 +412,14 @@ class ModuleWriter(Translator):
     def program_source(self, unit: Unit) -> list[str]:
         entry = unit.functions.get("mainImage") or unit.functions.get("main")
         if entry is None:
-            self.issues.append(Issue(1, 1, "no entry point", "define void mainImage(out vec4 fragColor, in vec2 fragCoord)"))
+            self.issues.append(
+                Issue(
+                    1,
+                    1,
+                    "no entry point",
+                    "define void mainImage(out vec4 fragColor, in vec2 fragCoord)",
+                )
+            )
             return []
         setup = [f"{python_name(d.glsl)} = p.{d.key}" for d in self.params]
         fn = _program_name(self.name)
@@ -398,7 +427,7 @@ class ModuleWriter(Translator):
         lines = [
             f"@dx.program(params=PARAMS, size=SIZE, name={self.name!r})",
             f"def {fn}(x, y, p):",
-            f'    """{self.name} at pixel (x, y) (layout pixels, y down); returns fragColor.rgb."""',
+            f'    """{self.name} at pixel (x, y), layout pixels, y down: fragColor.rgb."""',
         ]
         if entry.name == "main":
             names.append("gl_FragCoord")
@@ -407,17 +436,26 @@ class ModuleWriter(Translator):
         lines += [f"    {s}" for s in setup + self.in_program]
         coord = "dx.vec2(x, SIZE[1] - y)"  # Shadertoy's y points up
         if entry.name == "main":
-            lines.append(f"    gl_FragCoord = dx.vec4(x, SIZE[1] - y, 0.5, 1.0)")
+            lines.append("    gl_FragCoord = dx.vec4(x, SIZE[1] - y, 0.5, 1.0)")
             out = unit.outputs[0] if unit.outputs else None
             if out is None:
-                self.issues.append(Issue(1, 1, "main() writes no `out vec4`", "declare out vec4 fragColor;"))
+                self.issues.append(
+                    Issue(1, 1, "main() writes no `out vec4`", "declare out vec4 fragColor;")
+                )
                 return []
             lines += [f"    {entry.py}()", f"    return {python_name(out)}.rgb"]
             return lines
-        args = [coord if p.type == "vec2" and p.qualifier == "in" else zero_of(p.type) for p in entry.params]
+        args = [
+            coord if p.type == "vec2" and p.qualifier == "in" else zero_of(p.type)
+            for p in entry.params
+        ]
         lines.append(f"    result = {entry.py}({', '.join(args)})")
         outs = entry.outs
-        color = "result" if len(outs) == 1 and entry.type == "void" else f"result[{0 if entry.type == 'void' else 1}]"
+        color = (
+            "result"
+            if len(outs) == 1 and entry.type == "void"
+            else f"result[{0 if entry.type == 'void' else 1}]"
+        )
         lines.append(f"    return {color}.rgb")
         return lines
 
@@ -437,17 +475,23 @@ class ModuleWriter(Translator):
             "iResolution = dx.vec3(float(SIZE[0]), float(SIZE[1]), 1.0)",
             *self.top.lines,
             "",
-            *(["PARAMS = {", *[self.param_line(d) for d in self.params], "}"] if self.params else ["PARAMS: dict = {}"]),
+            *(
+                ["PARAMS = {", *[self.param_line(d) for d in self.params], "}"]
+                if self.params
+                else ["PARAMS: dict = {}"]
+            ),
         ]
         parts = ["\n".join(head)] + ["\n".join(f) for f in functions] + ["\n".join(program)]
         return "\n\n\n".join(parts) + "\n"
 
     def param_line(self, d: ParamDecl) -> str:
-        default = d.default if re.fullmatch(r"-?[\d.e+-]+|\([^()]*\)", d.default) else f"gl.default({d.default})"
-        if d.lo == "gl.around":
-            bounds = f"*gl.around({default})"
-        else:
-            bounds = f"{d.lo!r}, {d.hi!r}"
+        default = (
+            d.default
+            if re.fullmatch(r"-?[\d.e+-]+|\([^()]*\)", d.default)
+            else f"gl.default({d.default})"
+        )
+        around = d.lo == "gl.around"  # named by --params without a range
+        bounds = f"*gl.around({default})" if around else f"{d.lo!r}, {d.hi!r}"
         where = f"  # {d.line + 1}: {self.lines[d.line].strip()}" if d.line >= 0 else "  # seconds"
         return f"    {d.key!r}: dx.param({default}, {bounds}),{where}"
 
@@ -502,7 +546,9 @@ class FunctionWriter(StatementWriter):
     def call_user(self, node: Node, name: str, args: list[Node]) -> Value:
         info = self.functions[name]
         if len(args) != len(info.params):
-            self.refuse(node, f"{name} takes {len(info.params)} arguments, got {len(args)}", "fix the call")
+            self.refuse(
+                node, f"{name} takes {len(info.params)} arguments, got {len(args)}", "fix the call"
+            )
             return Value("0.0", "float", True)
         values = [self.expr(a) for a in args]
         call = f"{info.py}({', '.join(v.text for v in values)})"
