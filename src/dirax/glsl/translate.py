@@ -26,7 +26,8 @@ from dirax.backends.glsl_shader import DISPLAY
 from dirax.errors import GlslImportError
 from dirax.glsl.annotations import Annotation, annotation, layout_size
 from dirax.glsl.expressions import REFUSED_CALLS, Issue, Sym, Value, parse, python_name, text_of
-from dirax.glsl.statements import FunctionInfo, Param, StatementWriter, zero_of
+from dirax.glsl.functions import FunctionWriter, walk
+from dirax.glsl.statements import FunctionInfo, Param, zero_of
 
 # dirax's own export helpers, recognised by their exact text, become the op they print;
 # dx_display is the conversion `dirax render` applies itself when it writes an image
@@ -83,7 +84,7 @@ class Translator:
         self.wanted = list(params)
         self.issues: list[Issue] = []
         self.tree = parse(source)
-        nodes = list(_walk(self.tree.root_node))
+        nodes = list(walk(self.tree.root_node))
         comments = [text_of(c) for c in nodes if c.type == "comment"]
         self.size = tuple(size) if size is not None else layout_size(comments) or (256, 256)
         self.syntax_errors(nodes)
@@ -186,7 +187,7 @@ class Translator:
             params.append(Param(text_of(name_node), text_of(type_node), qualifier))
         calls = {
             text_of(c.child_by_field_name("function"))
-            for c in _walk(node.child_by_field_name("body"))
+            for c in walk(node.child_by_field_name("body"))
             if c.type == "call_expression"
         }
         info = FunctionInfo(
@@ -210,7 +211,7 @@ class Translator:
             return True
         name = callee.params[position].name
         body = callee.node.child_by_field_name("body")
-        return any(n.type == "identifier" and text_of(n) == name for n in _walk(body))
+        return any(n.type == "identifier" and text_of(n) == name for n in walk(body))
 
     def check_recursion(self, unit: Unit) -> None:
         """Refuse every function that can reach itself through calls (it cannot be inlined)."""
@@ -228,15 +229,6 @@ class Translator:
                 if callee not in seen:
                     seen.add(callee)
                     stack.extend(c for c in unit.functions[callee].calls if c in unit.functions)
-
-
-def _walk(root: Node):
-    """Every node under `root`, iteratively (pre-order)."""
-    stack = [root]
-    while stack:
-        node = stack.pop()
-        yield node
-        stack.extend(reversed(node.children))
 
 
 @dataclass
@@ -503,61 +495,3 @@ def _tuple(bound, n: int) -> tuple[float, ...]:
 def _program_name(name: str) -> str:
     stem = re.sub(r"\W", "_", name)
     return (stem if stem.isidentifier() else "shader") + "_image"
-
-
-class FunctionWriter(StatementWriter):
-    """One user function as a Python `def` (returns and out parameters handled)."""
-
-    filename = "<glsl>"
-
-    def body(self, info: FunctionInfo) -> list[str]:
-        self.scopes = [{}]
-        self.taken |= {"result", "live"}
-        params = [self.declare(p.name, p.type) for p in info.params]
-        body_node = info.node.child_by_field_name("body")
-        statements = _named(body_node)
-        returns = [n for n in _walk(body_node) if n.type == "return_statement"]
-        last = statements[-1] if statements and statements[-1].type == "return_statement" else None
-        early = any(r is not last for r in returns)
-        if early:
-            self.returns = ("result", info.type)
-            self.flags.append("live")
-            if info.type != "void":
-                self.emit(f"result = {zero_of(info.type)}")
-            self.emit("live = True")
-        for statement in statements if early or last is None else statements[:-1]:
-            self.statement(statement)  # in the scope of the parameters
-        if not early and last is not None:
-            self._st_return_statement(last)
-        outs = [self.scopes[0][info.params[i].name].py for i in info.outs]
-        value = "result" if early else self.final_return
-        returned = ([value] if info.type != "void" else []) + outs
-        if returned:
-            self.emit(f"return {', '.join(r for r in returned if r is not None)}")
-        row = info.node.start_point[0]
-        signature = f"def {info.py}({', '.join(params)}):  # {row + 1}: {self.lines_of(row)}"
-        declared = sorted(self.assigned_globals)
-        lines = [signature] + ([f"    global {', '.join(declared)}"] if declared else [])
-        return lines + (self.lines or ["    pass"])
-
-    def lines_of(self, row: int) -> str:
-        return self.source_lines[row].strip()
-
-    def call_user(self, node: Node, name: str, args: list[Node]) -> Value:
-        info = self.functions[name]
-        if len(args) != len(info.params):
-            self.refuse(
-                node, f"{name} takes {len(info.params)} arguments, got {len(args)}", "fix the call"
-            )
-            return Value("0.0", "float", True)
-        values = [self.expr(a) for a in args]
-        call = f"{info.py}({', '.join(v.text for v in values)})"
-        if not info.outs:
-            return Value(call, info.type, False)
-        tmp = self.fresh("r")
-        self.emit(f"{tmp} = {call}", node)
-        first = 0 if info.type == "void" else 1
-        single = info.type == "void" and len(info.outs) == 1
-        for k, i in enumerate(info.outs):
-            self.store(args[i], tmp if single else f"{tmp}[{first + k}]", node)
-        return Value(f"{tmp}[0]" if info.type != "void" else "None", info.type, False)
