@@ -102,7 +102,9 @@ def test_a_write_holds_the_signal_until_it_is_done():
         assert interrupts.abandon_note() == "compiling"
         with pytest.raises(KeyboardInterrupt), interrupts.held():
             assert interrupts.abandon_note() is None  # a write: never end at once
-            os.kill(os.getpid(), signal.SIGINT)
+            # raise(), not kill(): kill() may hand the signal to another thread (JAX's),
+            # which under load can trip Python's flag only after the block has ended
+            signal.raise_signal(signal.SIGINT)
             done.append("written")  # reached: the signal waited
         assert done == ["written"]
     assert interrupts.abandon_note() is None

@@ -102,6 +102,24 @@ def test_render_smooth_variant(tuned, tmp_path, capsys):
         assert np.abs(a - b).mean() > 0.5
 
 
+def test_render_smooth_variant_with_constant_rho(tuned, tmp_path):
+    # a variant whose rules measure rho by sampling (the constant-rho mode): the memory check
+    # before the render must not need that measurement (it refused such variants, and a tune
+    # that stops early under load can put one at the end of the front)
+    src, out = tuned
+    data = json.loads((out / "variant_00.json").read_text())
+    binary = [entry for entry in data["nodes"] if "rho" in entry]
+    assert binary, "the tiny program has comparisons to smooth"
+    for entry in binary:
+        entry.update(rule="gaussian", rho="constant")
+    variant = tmp_path / "constant_rho.json"
+    variant.write_text(json.dumps(data))
+    png = tmp_path / "aa.png"
+    args = ["render", f"{src}:tiny", "--smooth", str(variant), "-o", str(png), "--size", "40x24"]
+    assert main(args) == 0 and png.is_file()
+    assert np.isfinite(np.asarray(Image.open(png), dtype=float)).all()
+
+
 def _bad_render(src, variant, tmp_path, capsys, spec=None):
     png = tmp_path / "keep.png"
     png.write_bytes(b"untouched")

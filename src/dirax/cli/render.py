@@ -7,6 +7,8 @@ Part of the command line (`dirax.cli.main` registers `add_parser`); the pixels c
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from dirax.cli.args import (
@@ -129,7 +131,10 @@ def check_render_memory(program, width: int, height: int, backend: str, max_memo
     not fit in `max_memory` (None: the memory available), before anything is allocated."""
     smoothing = getattr(program, "options", None)
     if smoothing is not None and hasattr(program, "program"):  # a smoothed program
-        # the transform without its constant-rho table: measuring that table is an evaluation
+        # the transform with an empty constant-rho table (every rho 0): the graph has the same
+        # nodes, and measuring the real table is an evaluation, which the estimate must precede
+        if smoothing.rho_table is None:
+            smoothing = replace(smoothing, rho_table={})
         options = CompileOptions(transform="smooth", smoothing=smoothing)
         program = program.program
     else:
