@@ -103,3 +103,11 @@ def test_cli_import_prints_the_list_and_exits_2(tmp_path, capsys):
 def test_fit_of_a_missing_glsl_file_says_so(capsys):
     assert main(["render", "nowhere/heart.glsl"]) == 2
     assert "the GLSL file does not exist" in capsys.readouterr().err
+
+
+def test_a_shader_that_cannot_be_traced_is_refused_at_import():
+    source = shader(
+        "vec2 a = vec2(1.0);", "vec3 b = vec3(2.0);", "fragColor = vec4(a + b, 1.0, 1.0);"
+    )
+    with pytest.raises(GlslImportError, match="cannot be traced: .*vector sizes differ"):
+        dx.from_glsl(source, filename="sizes.glsl")

@@ -12,7 +12,7 @@ import os
 from pathlib import Path
 from types import ModuleType
 
-from dirax.errors import GlslImportError
+from dirax.errors import DiraxError, GlslImportError
 from dirax.program import Program
 
 __all__ = ["from_glsl", "glsl_to_python", "load_glsl"]
@@ -51,9 +51,16 @@ def run_python(code: str, name: str, filename: str) -> Program:
     linecache.cache[where] = (len(code), None, code.splitlines(True), where)
     module = ModuleType(f"dirax_glsl_{name}")
     module.__file__ = where
-    exec(compile(code, where, "exec"), module.__dict__)
-    programs = [v for v in vars(module).values() if isinstance(v, Program)]
-    assert len(programs) == 1, "the translator writes exactly one program"
+    try:
+        exec(compile(code, where, "exec"), module.__dict__)
+        programs = [v for v in vars(module).values() if isinstance(v, Program)]
+        assert len(programs) == 1, "the translator writes exactly one program"
+        programs[0].graph  # trace now: a shader that cannot be traced is refused here
+    except DiraxError as error:
+        raise GlslImportError(
+            f"{filename}: the imported program cannot be traced: {error}\n(`dirax import "
+            f"{filename} -o -` prints the Python it was translated into)"
+        ) from None
     return programs[0]
 
 
