@@ -55,7 +55,8 @@ def run_python(code: str, name: str, filename: str) -> Program:
         exec(compile(code, where, "exec"), module.__dict__)
         programs = [v for v in vars(module).values() if isinstance(v, Program)]
         assert len(programs) == 1, "the translator writes exactly one program"
-        programs[0].graph  # trace now: a shader that cannot be traced is refused here
+        traced = programs[0].graph  # trace now: a shader that cannot be traced is refused here
+        assert traced.outputs, "a program has outputs"
     except DiraxError as error:
         raise GlslImportError(
             f"{filename}: the imported program cannot be traced: {error}\n(`dirax import "

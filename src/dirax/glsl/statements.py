@@ -395,7 +395,8 @@ class StatementWriter(ExpressionWriter):
             which = bound_node if not bound.const else start_node
             self.refuse(
                 which,
-                f"the loop bound `{text_of(which)}` is computed per pixel (data-dependent)",
+                f"the loop bound `{text_of(which)}` is not known at import (computed per "
+                "pixel, or a parameter)",
                 _LOOP_ADVICE,
             )
             return None
