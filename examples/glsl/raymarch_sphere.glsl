@@ -3,17 +3,17 @@
 const vec3 SPHERE = vec3(0.1, -0.1, 0.0);  // dirax: param -1 1
 const float RADIUS = 0.7;                  // dirax: param 0.2 1.2
 const vec3 LIGHT = vec3(0.6, 0.7, -0.5);   // dirax: param -1 1
-#define STEPS 20
+#define STEPS 8
 
 float map(vec3 p) {
     return length(p - SPHERE) - RADIUS;
 }
 
+// the gradient of the SDF by forward differences (Shadertoy's usual normal)
 vec3 normalAt(vec3 p) {
     vec2 e = vec2(0.001, 0.0);
-    return normalize(vec3(map(p + e.xyy) - map(p - e.xyy),
-                          map(p + e.yxy) - map(p - e.yxy),
-                          map(p + e.yyx) - map(p - e.yyx)));
+    float d = map(p);
+    return normalize(vec3(map(p + e.xyy) - d, map(p + e.yxy) - d, map(p + e.yyx) - d));
 }
 
 void mainImage(out vec4 fragColor, in vec2 fragCoord) {
@@ -24,7 +24,7 @@ void mainImage(out vec4 fragColor, in vec2 fragCoord) {
     bool hit = false;
     for (int i = 0; i < STEPS; i++) {
         float d = map(ro + rd * t);
-        if (d < 0.001) {
+        if (d < 0.01) {
             hit = true;
             break;
         }
