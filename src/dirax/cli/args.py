@@ -22,9 +22,15 @@ EXIT_OK = 0
 EXIT_ERROR = 2
 EXIT_INTERRUPTED = 130
 
-SPEC_HELP = "a built-in name (see `dirax list`), path/to/file.py, or path/to/file.py:NAME"
-SHADER_HELP = "a built-in name or path/to/file.py[:NAME]"
-SOURCE_HELP = "a fit result folder (dirax fit --out), a built-in name or path/to/file.py[:NAME]"
+SPEC_HELP = (
+    "a built-in name (see `dirax list`), path/to/file.py, path/to/file.py:NAME, or a "
+    "Shadertoy-style path/to/shader.glsl"
+)
+SHADER_HELP = "a built-in name, path/to/file.py[:NAME] or path/to/shader.glsl"
+SOURCE_HELP = (
+    "a fit result folder (dirax fit --out), a built-in name, path/to/file.py[:NAME] or "
+    "path/to/shader.glsl"
+)
 BACKENDS = ("jax", "numpy")
 
 _SIZE = re.compile(r"\s*([-+]?\d+)\s*[xX]\s*([-+]?\d+)\s*")
