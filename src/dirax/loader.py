@@ -225,7 +225,7 @@ def _fit_program(folder: Path, spec: str | None) -> Program:
     if name not in BUILTINS:
         raise ProgramLoadError(
             f"{summary} names the program {name!r}, which is not a built-in "
-            f"({', '.join(BUILTINS)}); give its file with --program path/to/file.py"
+            f"({', '.join(BUILTINS)}); give its file with --program path/to/file.py (or .glsl)"
         )
     return load_program(name)
 
