@@ -109,3 +109,4 @@ def add_parser(sub) -> None:
         help="trace: dx.trace(program) (default); program: its own colour only (a check)",
     )
     d.set_defaults(run=cmd_denoise)
+    __import__("dirax.cli.learn_boids", fromlist=["add_parser"]).add_parser(apps)  # learn boids

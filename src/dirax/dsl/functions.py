@@ -117,6 +117,22 @@ def select(cond, a, b):
     return Expr(trace.builder.node(Op.SELECT, *nodes, loc=user_location()), trace)
 
 
+@builtin
+def pick(items, index):
+    """items[index] for a traced, integer-valued index (e.g. dx.floor(x)): the DSL's gather.
+
+    The IR has no indexing by a traced value, so this is the chain
+    select(index == 0, items[0], select(index == 1, items[1], ... items[n-1])): an index
+    outside 0..n-1 gives the last item. A built-in, so a program trace logs only its result."""
+    items = list(items)
+    if not items:
+        raise trace_error("dx.pick needs at least one item")
+    out = items[-1]
+    for k in range(len(items) - 2, -1, -1):
+        out = select(index == k, items[k], out)
+    return out
+
+
 # --- vectors -----------------------------------------------------------------------------------
 
 
@@ -220,6 +236,7 @@ __all__ = [
     "mix",
     "mod",
     "normalize",
+    "pick",
     "pow",
     "random",
     "select",
