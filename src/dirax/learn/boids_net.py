@@ -36,7 +36,7 @@ def build_boids_network(boids: int, n_in: int, k: int, seed: int, width: int = W
     """The §6.5.5.1 network for `boids` boids of `n_in` features each, first-layer width k."""
     from flax import nnx
 
-    class BoidsNet(nnx.Module):  # type: ignore[name-defined]
+    class BoidsNet(nnx.Module):
         """(S, B, N) features and (S, B, 4) naive states -> (S, B, 4) corrected states."""
 
         def __init__(self, rngs):
@@ -128,14 +128,14 @@ def _jitted(kind: str):
 
 def train_boids_step(run: BoidsRun, x: np.ndarray, naive: np.ndarray, y: np.ndarray) -> float:
     """One Adam step on features x (S, B, N), naive states and targets (S, B, 4), normalised."""
-    return float(_jitted("step")(run.model, run.optimizer, x, naive, y))  # type: ignore[operator]
+    return float(_jitted("step")(run.model, run.optimizer, x, naive, y))
 
 
 def predict_boids(run: BoidsRun, x: np.ndarray, naive: np.ndarray, chunk: int = 256):
     """The corrected normalised states (S, B, 4), `chunk` flocks per call."""
     forward = _jitted("forward")
     outs = [
-        np.asarray(forward(run.model, x[i : i + chunk], naive[i : i + chunk]))  # type: ignore[operator]
+        np.asarray(forward(run.model, x[i : i + chunk], naive[i : i + chunk]))
         for i in range(0, len(x), chunk)
     ]
     return np.concatenate(outs)
