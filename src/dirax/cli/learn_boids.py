@@ -92,16 +92,14 @@ def add_parser(apps) -> None:
         "--out. A folder that holds an earlier run is refused (--resume continues a learn "
         "run, --force replaces it).",
     )
-    d.add_argument("--steps", type=int, default=2000, help="training steps (default 2000)")
-    d.add_argument("--batch", type=int, default=64, help="flocks per step (default 64)")
+    d.add_argument("--steps", type=int, default=1200, help="training steps (default 1200)")
+    d.add_argument("--batch", type=int, default=32, help="flocks per step (default 32)")
     d.add_argument("--seed", type=int, default=0, help="seed of flocks, batches, weights")
     d.add_argument("--out", help="output folder (default out/boids)")
     d.add_argument("--resume", action="store_true", help="continue the run in --out")
     d.add_argument("--force", action="store_true", help=rundir.FORCE_HELP)
-    d.add_argument("--train-flocks", type=int, default=32, help="training rollouts (default 32)")
-    d.add_argument(
-        "--rollout", type=int, default=1200, help="fine steps per rollout (default 1200)"
-    )
+    d.add_argument("--train-flocks", type=int, default=16, help="training rollouts (default 16)")
+    d.add_argument("--rollout", type=int, default=1000, help="fine steps per flock (default 1000)")
     d.add_argument(
         "--burn-in", type=int, default=100, help="fine steps skipped first (default 100)"
     )

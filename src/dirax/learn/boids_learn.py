@@ -47,13 +47,13 @@ MODELS = ("ours", "io")
 
 @dataclass(frozen=True)
 class BoidsConfig:
-    steps: int = 2000
-    batch: int = 64
+    steps: int = 1200
+    batch: int = 32
     seed: int = 0
-    train_flocks: int = 32
+    train_flocks: int = 16
     val_flocks: int = 4
     test_flocks: int = 8
-    rollout: int = 1200  # fine steps per flock
+    rollout: int = 1000  # fine steps per flock
     burn_in: int = 100  # fine steps skipped at the start (the flock forming)
     m_lo: int = 20
     m_hi: int = 64
