@@ -62,6 +62,17 @@ def test_trace_logs_every_value_of_the_coarse_step(traced, flocks):
     assert np.mean(np.std(trace, axis=1) > 0) > 0.5
 
 
+def test_pick_reads_a_vector_at_a_traced_index():
+    @dx.program(params={"v": dx.param((3.0, 5.0, 7.0, 11.0, 13.0))}, axes=("x", "y"))
+    def picker(x, y, p):
+        return dx.pick(p.v, dx.floor(x))
+
+    row = picker.render(7, 1, backend="numpy")[0]
+    np.testing.assert_array_equal(
+        row, [3.0, 5.0, 7.0, 11.0, 13.0, 13.0, 13.0]
+    )  # past the end: last
+
+
 def test_pick_logs_only_its_result(traced):
     # dx.pick's chain of 39 selects is a built-in: of each of the 4 calls (x, y, vx, vy of
     # the boid) only the result is a channel
