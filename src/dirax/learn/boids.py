@@ -26,8 +26,8 @@ The program runs over a boid-index axis: sample i of axis "boid" (at i + 0.5) is
 floor(i); the flock's state is the parameters x, y, vx, vy (40 components each), so every
 sample sees every boid. The boid's own state is `dx.pick(p.x, i)`, the DSL's gather (a
 select chain, a built-in: the trace logs its result only). Its trace (every intermediate of
-the all-pairs loop, unsubsampled, as §6.5.5.1 logs "every program trace") is about 1200
-values per boid.
+the all-pairs loop, unsubsampled, as §6.5.5.1 logs "every program trace") is 1405 values
+per boid.
 """
 
 from __future__ import annotations

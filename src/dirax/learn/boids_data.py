@@ -22,7 +22,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from dirax.learn.boids import (
-    BOIDS,
     boids_step,
     evaluate_flocks,
     fine_rollout,
@@ -118,8 +117,3 @@ class FlockData:
         whitened = self.traced.whitening.apply(examples.trace, self.traced.fingerprint)
         io = np.concatenate([norm(examples.start), norm(examples.naive)], axis=-1)
         return {"ours": whitened, "io": io}
-
-
-def channel_counts(traced) -> dict[str, int]:
-    """How the boids trace's channels divide: the outputs, and per boid the rest."""
-    return {"boids": BOIDS, "outputs": traced.layout.outputs, "channels": len(traced)}
