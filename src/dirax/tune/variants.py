@@ -6,8 +6,10 @@ nodes* are the non-leaf nodes that depend on a smoothed axis (the others are com
 whatever their rule, so searching over them is wasted), listed in DFS post-order
 (`Graph.nodes`). A `Variant` is a tuple of `Gene`s aligned with that list:
 
-    Gene(rule, samples, rho)   rule in {none, dorn, gaussian, mc}; samples in {2..32} for mc
-                               (0 otherwise); rho in {zero, constant, affine} for binary nodes
+    Gene(rule, samples, rho)   rule in {none, dorn, gaussian, mc, convolve}; samples in {2..32}
+                               for mc (0 otherwise); convolve only on floor, fract and mod
+                               (elsewhere it smooths as gaussian, and is written so)
+                               rho in {zero, constant, affine} for binary nodes
                                under the gaussian rule ("zero" otherwise: no other rule reads it)
 
 `repair` puts a variant into canonical form, so that two variants that smooth alike compare
@@ -26,8 +28,9 @@ from pathlib import Path
 from dirax.errors import SmoothingError
 from dirax.ir.graph import Graph
 from dirax.ir.ops import Op
-from dirax.transforms.smooth.rules import NO_RULE
+from dirax.transforms.smooth.rules import CONVOLVED_OPS, NO_RULE
 from dirax.transforms.smooth.transform import (
+    CLOSED_FORM,
     MC_SAMPLES,
     RHO_MODES,
     RULES,
@@ -165,7 +168,14 @@ class Space:
 def repair(space: Space, variant: Variant) -> Variant:
     """The canonical form of a variant: samples only on MC nodes, ρ only where it is read, and
     every node of a connected MC sub-graph with the sample count the transform will use (its
-    root's; spec §8 item 21), so variants that smooth alike are equal."""
+    root's; spec §8 item 21), so variants that smooth alike are equal. "convolve" differs from
+    "gaussian" on floor, fract and mod only, and is "gaussian" elsewhere."""
+    variant = tuple(
+        Gene("gaussian", g.samples, g.rho)
+        if g.rule == "convolve" and n.op not in CONVOLVED_OPS
+        else g
+        for g, n in zip(variant, space.nodes, strict=True)
+    )
     genes = [
         Gene(
             g.rule,
@@ -176,7 +186,7 @@ def repair(space: Space, variant: Variant) -> Variant:
     ]
     # nodes the transform samples: MC-marked ones and ops without a closed form
     is_mc = [
-        g.rule == "mc" or (n.op in NO_RULE and g.rule in ("gaussian", "dorn"))
+        g.rule == "mc" or (n.op in NO_RULE and g.rule in CLOSED_FORM)
         for g, n in zip(genes, space.nodes, strict=True)
     ]
     parent = list(range(len(genes)))

@@ -12,6 +12,10 @@ the node's `Stat` (spec §2). Three tables, one per rule family:
   the means of +, -, x, and Dorn's σ rules (sum for +/-, product/quotient for x/÷, |c| σ for a
   constant factor, the average of the non-zero σs otherwise, pass-through for one input).
 - `NONE_RULES` (spec §8 item 8): the op evaluated on the means; σ by Dorn's σ rules.
+- `CONVOLVE_RULES`: the adaptive Gaussian rules with the exact Gaussian convolution for floor,
+  fract and mod (`floor_kernels`: erf sums and their Fourier form) in place of the truncated
+  box rows; for fract as a program's output, where the box row's §2.4 truncation (meant for
+  fract as a tiling coordinate) leaves the jumps unsmoothed.
 
 Ops in `NO_RULE` (atan2, ==, !=) have no closed form here: the transform samples them by
 Monte Carlo and warns. Structural ops (leaves, NEIGHBOR) are handled by the transform itself.
@@ -25,6 +29,7 @@ from collections.abc import Callable
 
 from dirax.ir.node import Node
 from dirax.ir.ops import COMPARISON, LEAF, DType, Op
+from dirax.transforms.smooth import floor_kernels as G
 from dirax.transforms.smooth import kernels as K
 from dirax.transforms.smooth.context import SmoothContext, Stat
 
@@ -192,10 +197,10 @@ def _min(ctx, node, s, rho_mode):
 
 # a % b = b fract(a / b) with b non-random (σ_B taken as 0):
 #   μ = μ_B fract^(μ_A/μ_B, σ_A²/μ_B²),  σ² = μ_B² Var(fract)   (Eq. 5.11)
-def _mod(ctx, node, s, rho_mode):
+def _mod(ctx, node, s, rho_mode, fract=None):
     a, b = s
     q = Stat(ctx.div(a.mean, b.mean), ctx.div(a.var, ctx.sq(b.mean)))
-    m = smooth_univariate(ctx, Op.FRACT, q)
+    m = smooth_univariate(ctx, Op.FRACT, q) if fract is None else fract(ctx, q.mean, q.var)
     return Stat(ctx.mul(b.mean, m.mean), ctx.mul(ctx.sq(b.mean), m.var))
 
 
@@ -266,6 +271,31 @@ GAUSSIAN_RULES = {
     Op.OR: _or,
     Op.NOT: _not,
     Op.SELECT: _select,
+}
+
+
+# --- adaptive Gaussian with the exact floor / fract / mod rows ----------------------------------
+CONVOLVED_OPS = frozenset({Op.FLOOR, Op.FRACT, Op.MOD})  # where "convolve" differs from "gaussian"
+
+
+def _convolved_floor(ctx, node, s, rho_mode):
+    return _stat(G.g_floor(ctx, s[0].mean, s[0].var))
+
+
+def _convolved_fract(ctx, node, s, rho_mode):
+    return _stat(G.g_fract(ctx, s[0].mean, s[0].var))
+
+
+# mod(a, m) = m fract(a / m), with the exact fract row
+def _convolved_mod(ctx, node, s, rho_mode):
+    return _mod(ctx, node, s, rho_mode, G.g_fract)
+
+
+CONVOLVE_RULES = {
+    **GAUSSIAN_RULES,
+    Op.FLOOR: _convolved_floor,
+    Op.FRACT: _convolved_fract,
+    Op.MOD: _convolved_mod,
 }
 
 
@@ -346,4 +376,9 @@ def _none(ctx, node, s, rho_mode):
 
 NONE_RULES = {op: _none for op in set(GAUSSIAN_RULES) | NO_RULE}
 
-RULE_TABLES = {"gaussian": GAUSSIAN_RULES, "dorn": DORN_RULES, "none": NONE_RULES}
+RULE_TABLES = {
+    "gaussian": GAUSSIAN_RULES,
+    "convolve": CONVOLVE_RULES,
+    "dorn": DORN_RULES,
+    "none": NONE_RULES,
+}

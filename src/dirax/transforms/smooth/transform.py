@@ -7,7 +7,8 @@ One forward sweep over `graph.nodes` gives every node a `Stat` (mean, variance);
 graph's outputs are the means of the original outputs (optionally also their variances).
 
 Each node gets a rule (`NodeRule`): "gaussian" (adaptive Gaussian, §2.1), "dorn" (§2.2),
-"none" (the op on the means) or "mc" with n in {2, 4, 8, 16, 32} samples (§2.3), and a ρ mode
+"none" (the op on the means), "mc" with n in {2, 4, 8, 16, 32} samples (§2.3) or "convolve"
+(adaptive Gaussian with the exact Gaussian rows of floor, fract and mod), and a ρ mode
 ("zero", "constant", "affine") for its binary moments. The default rule applies to every node;
 `rules` overrides it per node id or per Op. A node that depends on no random input is computed
 exactly whatever its rule. An op with no closed-form rule (rules.NO_RULE) is sampled by MC and
@@ -40,7 +41,8 @@ from dirax.transforms.smooth.mc import Sampler, mc_groups
 from dirax.transforms.smooth.ranges import value_ranges
 from dirax.transforms.smooth.rules import NO_RULE, RULE_TABLES
 
-RULES = ("gaussian", "dorn", "none", "mc")
+RULES = ("gaussian", "dorn", "none", "mc", "convolve")
+CLOSED_FORM = ("gaussian", "convolve", "dorn")  # rule families that sample NO_RULE ops by MC
 FIXED_RULES = ("linear", "exact")  # statements about a node, not approximations to tune
 MC_SAMPLES = (2, 4, 8, 16, 32)
 RHO_MODES = ("zero", "constant", "affine")
@@ -70,7 +72,7 @@ class NodeRule:
 
 
 def parse_rule(spec, default: NodeRule) -> NodeRule:
-    """A NodeRule from "gaussian", "dorn", "none", "mc" or "mc:16" (or a NodeRule)."""
+    """A NodeRule from "gaussian", "dorn", "none", "mc", "mc:16" or "convolve" (or a NodeRule)."""
     if isinstance(spec, NodeRule):
         return spec
     if not isinstance(spec, str):
@@ -186,7 +188,7 @@ def smooth_transform(graph: Graph, options: SmoothOptions = SmoothOptions()) -> 
         if not n.src or n.op is Op.NEIGHBOR or not random_axes[n.id] or n.id not in needed:
             return False
         r = rules[n.id].rule
-        return r == "mc" or (n.op in NO_RULE and r in ("gaussian", "dorn"))
+        return r == "mc" or (n.op in NO_RULE and r in CLOSED_FORM)
 
     groups = mc_groups(graph.nodes, is_mc)
     ctx = SmoothContext(
@@ -299,7 +301,7 @@ def _warn_fallbacks(graph: Graph, rules, random_axes, default: NodeRule, needed)
         if n.op in NO_RULE
         and n.id in needed
         and random_axes[n.id]
-        and rules[n.id].rule in ("gaussian", "dorn")
+        and rules[n.id].rule in CLOSED_FORM
     }
     if names:
         warn_user(
