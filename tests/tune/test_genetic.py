@@ -47,8 +47,9 @@ def test_initial_population_has_one_uniform_variant_per_rule(space):
         [space.uniform(Gene("none")), space.uniform(Gene("dorn"))]
         + [space.uniform(Gene("gaussian", 0, r)) for r in RHO_MODES]
         + [space.uniform(Gene("mc", n)) for n in MC_SAMPLES]
+        + [space.uniform(Gene("convolve"))]  # distinct where the program has floor/fract/mod
     )
-    assert sorted(first) == sorted(expected)
+    assert sorted(first) == sorted(dict.fromkeys(expected))
     assert all(ind.origin == "initial-crossover" for ind in pop[len(s.initial) :])
     assert len({ind.variant for ind in pop}) == len(pop)
     # the fillers are crossovers of two initial variants: each gene comes from some initial one
@@ -195,12 +196,13 @@ def test_runs_are_bit_reproducible_for_a_seed(space):
 def test_budget_stops_at_the_end_of_a_generation(space):
     ticks = itertools.count()
     clock = lambda: float(next(ticks))  # noqa: E731  one tick per clock read
-    s = Search(space, fake_score, GAConfig(population=10, generations=20, budget=3.0), clock=clock)
+    # a population larger than the 11 uniform variants of generation 0
+    s = Search(space, fake_score, GAConfig(population=12, generations=20, budget=3.0), clock=clock)
     result = s.run()
     assert result.stopped == "budget"
     assert 1 < result.generations < 20
     sizes = [len(p) for p in result.populations]
-    assert len(sizes) == result.generations and all(n == 10 for n in sizes)
+    assert len(sizes) == result.generations and all(n == 12 for n in sizes)
 
 
 def test_a_spent_budget_cuts_generation_zero_after_its_uniform_variants(space):

@@ -15,6 +15,12 @@ H0 / iResolution.y, so the picture fills the canvas at any resolution. The outpu
 colour as `dirax render` writes it (scalar grey, vec2 RG, vec3 RGB, vec4 RGBA; alpha 1 unless
 given; NaN -> 0, clamped to [0, 1]) after passing through ``animate(color, pos, t)``, an empty
 function at the top that a person edits to animate the picture.
+
+With `jitter` (n offsets in layout pixels), the shader is n-sample jittered supersampling of
+the program instead: ``dx_supersampled`` loops over the offsets (the uniform array
+``DX_JITTER``, which the caller sets) inside the fragment shader and
+averages the program's colours before ``animate`` and the display clamp (the tuner times it
+against smoothed shaders, `dirax.tune.gl`). Without it the text is as before.
 """
 
 from __future__ import annotations
@@ -186,12 +192,15 @@ def print_shader(
     flavour: str = "shadertoy",
     seed: int = 0,
     keyframes: Keyframes | None = None,
+    jitter: np.ndarray | None = None,
 ) -> str:
     """The shader text of `graph` laid out over `layout` = (W0, H0) pixels. `values` maps
     every parameter to its components (written in as constants for shadertoy; uniforms'
     values for es300 come from `uniform_values`). With `keyframes`, the parameters are
     their keyframes' values instead, moving with iTime (`glsl_keyframes`), in both flavours
-    written in as constants."""
+    written in as constants. With `jitter` ((n, 2) offsets in layout pixels), the mean of the
+    program over the n offsets of every pixel centre (`supersampling_loop`; the caller sets
+    the offsets into the uniform array DX_JITTER)."""
     if flavour not in FLAVOURS:
         raise DiraxError(f"unknown GLSL flavour {flavour!r}; choose one of: {', '.join(FLAVOURS)}")
     params = slots(graph)
@@ -227,11 +236,15 @@ def print_shader(
     ]
     index = ", uvec2(pixel)" if body.uses_random else ""
     pixel = ["    dx_keyframe(iTime);"] if timing else []
+    entry = "dx_program"
+    if jitter is not None:
+        program += ["", supersampling_loop(len(np.reshape(jitter, (-1, 2))), body.uses_random)]
+        entry = "dx_supersampled"
     pixel += [
         "    // fragCoord has y up; the program's y grows downwards",
         "    vec2 pixel = vec2(fragCoord.x, iResolution.y - fragCoord.y);",
         "    vec2 pos = pixel * (DX_LAYOUT / iResolution.xy);",
-        f"    vec4 color = animate(dx_program(pos{index}), pos, iTime);",
+        f"    vec4 color = animate({entry}(pos{index}), pos, iTime);",
         "    fragColor = dx_display(color);",
     ]
     if flavour == "shadertoy":
@@ -250,3 +263,31 @@ def print_shader(
         "\n".join(main),
     ]
     return "\n\n".join(p for p in parts if p) + "\n"
+
+
+JITTER_UNIFORM = "DX_JITTER"
+MAX_JITTER = 2048  # offsets a supersampling shader holds (a vec2 uniform array, 2048 vectors)
+
+
+def supersampling_loop(samples: int, uses_random: bool) -> str:
+    """GLSL of `dx_supersampled(pos)`: the mean of `dx_program` over `samples` offsets of the
+    uniform array DX_JITTER ((n, 2) floats: layout pixels, x right, y down; the caller sets
+    it), one loop in the fragment shader. A uniform, not a const array: indexing a large
+    const array in a loop made Mesa's shader ~2x slower per sample and its compile minutes."""
+    if not 1 <= samples <= MAX_JITTER:
+        raise DiraxError(f"supersampling takes 1 to {MAX_JITTER} samples, got {samples!r}")
+    index, arg = (", highp uvec2 index", ", index") if uses_random else ("", "")
+    return "\n".join(
+        [
+            f"// {samples}-sample jittered supersampling: the program's mean over fixed offsets",
+            f"uniform vec2 {JITTER_UNIFORM}[{samples}];",
+            f"vec4 dx_supersampled(vec2 pos{index}) {{",
+            "    vec4 total = vec4(0.0);",
+            f"    for (int i = 0; i < {samples}; i++) {{",
+            f"        total += dx_program(pos + {JITTER_UNIFORM}[i]{arg});",
+            "    }",
+            f"    return total / {float_literal(float(samples))};",
+            "}",
+        ]
+    )
+

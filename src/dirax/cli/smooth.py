@@ -60,6 +60,7 @@ def cmd_smooth(args, out) -> int:
             supersampling=tuple(n for n in SUPERSAMPLING_COUNTS if n <= args.max_ss),
             mc_samples=_counts(args.mc_samples),
             progress=not args.quiet,
+            harness=args.timer,
         )
     s = result.search
     print(
@@ -121,6 +122,12 @@ def add_parser(sub) -> None:
     p.add_argument("--image-spp", type=int, default=1000, help="spp of the strip's ground truth")
     p.add_argument("--mc-samples", default="2,4,8,16,32", metavar="N,N", help="MC counts searched")
     p.add_argument("--max-ss", type=int, default=2048, help="largest supersampling n measured")
+    p.add_argument(
+        "--timer",
+        choices=("auto", "gl", "jax"),
+        default="auto",
+        help="time variants as GLSL shaders on headless GL, or as JAX; auto: GL if present",
+    )
     p.add_argument("--force", action="store_true", help=rundir.FORCE_HELP)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=cmd_smooth)

@@ -104,6 +104,7 @@ class TuneResult:
     front: the non-dominated variants of every one evaluated, fastest first.
     dorn_front: the same for the Dorn-only search (empty when it did not run).
     supersampling: one dict per sample count n (n, error, time, error_abs, seconds).
+    harness: "gl" or "jax", the harness that timed the variants and supersampling.
     no_aa: {"error_abs", "seconds"}: the unsmoothed program, the unit of error and time.
     archive / dorn_archive: every evaluated `genetic.Individual`, in evaluation order.
     search / dorn_search: the `genetic.SearchResult`s (generations run, why they stopped).
@@ -124,6 +125,7 @@ class TuneResult:
     config: GAConfig
     seconds: float
     files: dict[str, Path] = field(default_factory=dict)
+    harness: str = "jax"  # what timed the variants: "gl" or "jax" (`tune.gl`, `tune.timing`)
 
     @property
     def archive(self) -> list[Individual]:
@@ -188,6 +190,7 @@ class TuneOptions:
     progress: bool = False
     timer: Callable | None = None
     cache_dir: str | Path | None = None
+    harness: str = "auto"
 
 
 def tune_smoothing(
@@ -213,6 +216,7 @@ def tune_smoothing(
     progress: bool = False,
     timer=None,
     cache_dir=None,
+    harness: str = "auto",
 ) -> TuneResult:
     """Search per-node smoothing rules of `program` for the best error-time trade-offs.
 
@@ -224,6 +228,9 @@ def tune_smoothing(
     mc_samples: the MC counts searched (a subset of 2, 4, 8, 16, 32). max_nodes: variants whose
     smoothed graph is larger fail (compiling them would take minutes on a CPU).
     timer: replaces the measured timing (`evaluate.default_timer` signature), for tests.
+    harness: what times variants and supersampling: "gl" (their GLSL shaders on a headless
+    GL context, `tune.gl`), "jax" (the XLA-compiled evaluators) or "auto" (GL when a context
+    can be made, else JAX; a `timer` stub means JAX).
     Returns a `TuneResult`. The same run with the options in one object: `run_tuning`.
     """
     options = TuneOptions(
@@ -247,6 +254,7 @@ def tune_smoothing(
         progress=progress,
         timer=timer,
         cache_dir=cache_dir,
+        harness=harness,
     )
     return run_tuning(program, options)
 
@@ -274,6 +282,7 @@ def run_tuning(program, options: TuneOptions = TuneOptions()) -> TuneResult:
         cache_dir=cache,
         timer=options.timer,
         max_nodes=options.max_nodes,
+        harness=plan.harness,
     )
     search, dorn_search = _run_searches(plan, evaluator, options.progress)
     result = _result(plan, evaluator, search, dorn_search, options)
@@ -297,12 +306,16 @@ class _Plan:
     config: GAConfig
     dorn_config: GAConfig | None  # the Dorn-only comparison; None: it does not run
     started: float  # time.monotonic() when the run began (the reports' seconds count from it)
+    harness: str = "auto"  # the timing harness asked for ("auto", "gl", "jax"), checked
 
 
 def _plan(program, options: TuneOptions) -> _Plan:
     """Check the request (TuneError before anything runs or is written) and lay out the
     searches: ours gets 1 - dorn_share of the budget, the Dorn-only comparison the rest."""
     seconds_budget = parse_budget(options.budget)
+    from dirax.tune.gl import harness_for
+
+    harness = "jax" if options.timer is not None else harness_for(options.harness)
     prog, scene = resolve_program(program, options.geometry, options.parallax, options.size)
     if len(prog.axes) != 2:
         raise TuneError(f"the tuner smooths images: {prog.name!r} has axes {prog.axes}")
@@ -332,7 +345,9 @@ def _plan(program, options: TuneOptions) -> _Plan:
         raise TuneError(str(error)) from None
     # GAConfig checks only what `config` shares with it, so this cannot fail
     dorn_config = GAConfig(*counts, dorn_budget, DORN_ONLY, mc_samples) if run_dorn else None
-    return _Plan(prog, scene, size, space, options.dorn_only, config, dorn_config, started)
+    return _Plan(
+        prog, scene, size, space, options.dorn_only, config, dorn_config, started, harness
+    )
 
 
 def _run_searches(plan: _Plan, evaluator: Evaluator, progress: bool):
@@ -368,6 +383,7 @@ def _result(plan: _Plan, evaluator: Evaluator, search, dorn_search, options) -> 
         plan.config,
         0.0,
     )
+    result.harness = evaluator.harness
     if plan.dorn_only:
         result.dorn_front = list(result.front)
     return result

@@ -15,6 +15,11 @@ That one compiled function serves both measurements:
   unsmoothed program's time measured right after it (on shared cores the load changes over
   a tuning run: a baseline timed once at the start made a near-plain variant 2.9x).
 
+Two timing harnesses (`harness`): "jax" as above, and "gl" (`tune.gl`, the default when a
+headless GL context can be made): every variant is timed as its GLSL ES 3.0 shader over the
+W x H frame, supersampling as a loop in the plain program's shader, and its error is read
+from the NumPy reference at the points (float32, as JAX), so no variant is compiled by XLA.
+
 A variant whose transform or evaluation fails, or whose smoothed graph exceeds `max_nodes`
 (the per-individual limit that stands in for the spec's 8-minute timeout: compiling is the
 slow step and grows with the graph), scores error 1e4 and time 1e6 (relative units).
@@ -29,6 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dirax.backends import numpy_ref
 from dirax.compile import CompileOptions, lower_graph, transform_graph
 from dirax.dsl.params import resolve
 from dirax.smoothing import constant_rho
@@ -81,14 +87,22 @@ class Evaluator:
         cache_dir=None,
         timer: Callable[[Callable[[], object], int], float] | None = None,
         max_nodes: int = MAX_NODES,
+        harness: str = "auto",
+        gl_min_seconds: float | None = None,
     ):
         import jax.numpy as jnp
+
+        from dirax.tune.gl import harness_for
 
         self.program, self.space, self.graph = program, space, space.graph
         width, height = size
         self.size, self.sigma, self.max_nodes = (width, height), float(sigma), max_nodes
         self.sigmas = (self.sigma,) * len(self.graph.axes)
         self.timer = timer or default_timer
+        # a stub timer stands in for the JAX measurement; otherwise GL when there is a context
+        self.harness = "jax" if timer is not None else harness_for(harness)
+        self._gl = None
+        self.gl_min_seconds = gl_min_seconds  # None: `timing.MIN_SECONDS`, as the JAX timer
         self.params = resolve(program.params, None, program.name)
         self.params_j = {k: jnp.asarray(v, jnp.float32) for k, v in self.params.items()}
         time_specs = [p for p in self.graph.params if p.name == T.TIME_PARAM and p.size == 1]
@@ -119,7 +133,7 @@ class Evaluator:
         )
         base = self._evaluator(self.base_fn)(self.points)
         self.reference_error = T.rms_error(base, self.truth)
-        self.reference_seconds = self.timer(self._timed(self.base_fn), len(self.graph.nodes))
+        self.reference_seconds = self._baseline_now()
 
     def _cache_key(self) -> str:
         """What a cached ground truth depends on: the program's structure, the size, σ and the
@@ -154,6 +168,41 @@ class Evaluator:
         seed = np.uint32(MC_SEED)
         return lambda: fn(self.params_j, self.pixel_inputs, seed)
 
+    def gl_timer(self):
+        """The GL harness of this program and size (`tune.gl.GLTimer`), made on first use."""
+        if self._gl is None:
+            from dirax.tune.gl import GLTimer
+            from dirax.tune.timing import MIN_SECONDS
+
+            least = MIN_SECONDS if self.gl_min_seconds is None else self.gl_min_seconds
+            self._gl = GLTimer(self.size, self.params, self.sigma, least)
+        return self._gl
+
+    def _numpy_values(self, graph) -> np.ndarray:
+        """(C, N) values of `graph` at the error points on the NumPy reference (float32)."""
+        n = len(self.points)
+        fields = numpy_ref.evaluate(
+            T.point_graph(graph, self.time_param),
+            (n, 1),
+            self.params,
+            self.points.inputs(n, self.time_param),
+            seed=MC_SEED,
+        ).fields
+        return np.stack([np.asarray(f).reshape(-1)[:n] for f in fields])
+
+    def time_in(self, harness: str, variant: Variant | None = None, samples: int = 0) -> float:
+        """Seconds per W x H image in `harness` ("gl" or "jax", whichever this evaluator
+        scores with) of a variant (None: the plain program), or of the plain program's
+        `samples`-sample supersampling: the other harness's side of a comparison."""
+        graph = self.graph if variant is None else self.smoothed_graph(variant)
+        if harness == "gl":
+            return self.gl_timer().seconds(graph, samples, keep=graph is self.graph)
+        if samples:
+            run = self._supersampler()
+            return self.timer(lambda: run(self.params_j, self.pixel_inputs, samples, 12), 0)
+        fn = self.base_fn if variant is None else self._compile(graph)
+        return self.timer(self._timed(fn), len(graph.nodes))
+
     # --- variants -----------------------------------------------------------------------------
     def smoothed_graph(self, variant: Variant):
         rules = self.space.node_rules(variant)
@@ -182,15 +231,16 @@ class Evaluator:
             nodes = len(graph.nodes)
             if nodes > self.max_nodes:
                 return self._failed(f"smoothed graph has {nodes} nodes > {self.max_nodes}", nodes)
-            fn = self._compile(graph)
+            gl = self.harness == "gl"
+            fn = None if gl else self._compile(graph)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                values = self._evaluator(fn)(self.points)
+                values = self._numpy_values(graph) if gl else self._evaluator(fn)(self.points)
             bad = int(np.size(values) - np.count_nonzero(np.isfinite(values)))
             if bad:  # a variant that draws NaN is broken, not "black" (rms_error reads NaN as 0)
                 return self._failed(f"non-finite output at {bad} of the error points", nodes)
             error = T.rms_error(values, self.truth)
-            seconds = self.timer(self._timed(fn), nodes)
+            seconds = self.gl_timer().seconds(graph) if gl else self.timer(self._timed(fn), nodes)
         except Exception as failure:  # any failure of one variant must not end the search
             return self._failed(f"{type(failure).__name__}: {failure}", 0)
         return Score(
@@ -203,6 +253,8 @@ class Evaluator:
 
     def _baseline_now(self) -> float:
         """The unsmoothed program's time per image, measured again now (paired timing)."""
+        if self.harness == "gl":
+            return self.gl_timer().seconds(self.graph, keep=True)
         return self.timer(self._timed(self.base_fn), len(self.graph.nodes))
 
     def _failed(self, why: str, nodes: int) -> Score:
@@ -236,7 +288,10 @@ class Evaluator:
             def call(n=n):
                 return run(self.params_j, self.pixel_inputs, n, 12)
 
-            seconds = self.timer(call, n * len(self.graph.nodes))
+            if self.harness == "gl":
+                seconds = self.gl_timer().seconds(self.graph, int(n))
+            else:
+                seconds = self.timer(call, n * len(self.graph.nodes))
             baseline = self._baseline_now()
             last = seconds
             out.append(

@@ -89,6 +89,7 @@ def write_reports(result, evaluator, out: Path, image_spp: int = T.IMAGE_SPP) ->
         **meta,
         "error_metric": "RMS over points and channels, values clamped to [0, 1]",
         "points": len(evaluator.points),
+        "timer": result.harness,  # "gl": GLSL shaders on headless GL; "jax": XLA on the CPU
         "no_aa": result.no_aa,
         "supersampling": result.supersampling,
         "search": _search_json(result.search, result.config),
