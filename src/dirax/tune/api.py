@@ -126,6 +126,7 @@ class TuneResult:
     seconds: float
     files: dict[str, Path] = field(default_factory=dict)
     harness: str = "jax"  # what timed the variants: "gl" or "jax" (`tune.gl`, `tune.timing`)
+    evaluator: Evaluator | None = None  # what scored them (to re-time or re-score variants)
 
     @property
     def archive(self) -> list[Individual]:
@@ -383,7 +384,7 @@ def _result(plan: _Plan, evaluator: Evaluator, search, dorn_search, options) -> 
         plan.config,
         0.0,
     )
-    result.harness = evaluator.harness
+    result.harness, result.evaluator = evaluator.harness, evaluator
     if plan.dorn_only:
         result.dorn_front = list(result.front)
     return result

@@ -190,6 +190,18 @@ class Evaluator:
         ).fields
         return np.stack([np.asarray(f).reshape(-1)[:n] for f in fields])
 
+    def error_of(self, variant: Variant) -> float:
+        """The variant's error relative to no AA, not timed and not kept (for attributing the
+        residual: the error of a variant with some nodes' rules swapped)."""
+        graph = self.smoothed_graph(variant)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            if self.harness == "gl":
+                values = self._numpy_values(graph)
+            else:
+                values = self._evaluator(self._compile(graph))(self.points)
+        return T.rms_error(values, self.truth) / max(self.reference_error, 1e-12)
+
     def time_in(self, harness: str, variant: Variant | None = None, samples: int = 0) -> float:
         """Seconds per W x H image in `harness` ("gl" or "jax", whichever this evaluator
         scores with) of a variant (None: the plain program), or of the plain program's
