@@ -290,4 +290,3 @@ def supersampling_loop(samples: int, uses_random: bool) -> str:
             "}",
         ]
     )
-

@@ -346,9 +346,7 @@ def _plan(program, options: TuneOptions) -> _Plan:
         raise TuneError(str(error)) from None
     # GAConfig checks only what `config` shares with it, so this cannot fail
     dorn_config = GAConfig(*counts, dorn_budget, DORN_ONLY, mc_samples) if run_dorn else None
-    return _Plan(
-        prog, scene, size, space, options.dorn_only, config, dorn_config, started, harness
-    )
+    return _Plan(prog, scene, size, space, options.dorn_only, config, dorn_config, started, harness)
 
 
 def _run_searches(plan: _Plan, evaluator: Evaluator, progress: bool):

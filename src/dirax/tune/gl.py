@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 
@@ -68,7 +69,7 @@ def gl_available() -> bool:
 
 
 def harness_for(choice: str = "auto") -> str:
-    """"gl" or "jax" for a choice of HARNESSES ("auto": GL when a context can be made)."""
+    """ "gl" or "jax" for a choice of HARNESSES ("auto": GL when a context can be made)."""
     if choice not in HARNESSES:
         raise TuneError(f"unknown timer {choice!r}; choose one of {', '.join(HARNESSES)}")
     if choice == "auto":
@@ -89,8 +90,8 @@ def jitter_pattern(sigma: float, n: int, seed: int = JITTER_SEED) -> np.ndarray:
 
 @dataclass
 class _Shader:
-    program: object
-    vao: object
+    program: Any  # moderngl.Program (moderngl is imported only where GL is used)
+    vao: Any  # moderngl.VertexArray
 
 
 class GLRenderer:

@@ -26,7 +26,8 @@ def fract(u: float) -> float:
 def _convolution(f, mu: float, sigma: float, period: float = 1.0) -> tuple[float, float]:
     """(E[f(X)], Var f(X)) for X ~ N(mu, sigma²), f with jumps at the multiples of `period`
     (quadrature between the jumps within 9 σ, where the density is not negligible)."""
-    jumps = [period * k for k in range(math.floor((mu - 9 * sigma) / period), math.ceil((mu + 9 * sigma) / period) + 1)]
+    first, last = math.floor((mu - 9 * sigma) / period), math.ceil((mu + 9 * sigma) / period)
+    jumps = [period * k for k in range(first, last + 1)]
     mean = gauss_quad(f, mu, sigma, jumps)
     return mean, gauss_quad(lambda u: f(u) ** 2, mu, sigma, jumps) - mean**2
 
