@@ -7,7 +7,7 @@ expression node becomes an output of one graph; that graph is smoothed with the 
 NumPy reference, and its true mean there is the average of the plain graph over Gaussian-
 jittered samples (σ = 0.5 px). Per node:
 
-    err(k) = RMS over points of (smoothed mean - true mean) / (spread of the true mean)
+    err(k) = median over points of |smoothed mean - true mean| / (spread of the true mean)
     introduced(k) = err(k) - max(err of its expression-node sources)
 
 so the largest `introduced` names the approximation where the error enters (later nodes
@@ -32,8 +32,9 @@ from dirax import scenes
 from dirax.backends import numpy_ref
 from dirax.compile import compile_graph
 from dirax.dsl.params import resolve
-from dirax.ir.graph import Graph
-from dirax.ir.ops import Op
+from dirax.ir.graph import Graph, copy_into
+from dirax.ir.node import GraphBuilder
+from dirax.ir.ops import DType, Op
 from dirax.transforms.smooth import SmoothOptions, smooth_transform
 from dirax.tune import truth as T
 from dirax.tune.variants import Space, load_variant
@@ -50,6 +51,27 @@ def node_graph(graph: Graph, nodes) -> Graph:
         graph.axes,
         graph.params,
         names,
+        inputs=graph.inputs,
+        record=graph.record,
+    )
+
+
+def as_floats(graph: Graph) -> Graph:
+    """The same outputs, bools as 1.0 / 0.0 (graph outputs must be float)."""
+    b = GraphBuilder()
+    new = copy_into(b, graph)
+    outputs = tuple(
+        b.node(Op.SELECT, new[o.id], b.const(1.0), b.const(0.0))
+        if o.dtype is DType.BOOL
+        else new[o.id]
+        for o in graph.outputs
+    )
+    return Graph(
+        graph.name,
+        outputs,
+        graph.axes,
+        graph.params,
+        graph.output_names,
         inputs=graph.inputs,
         record=graph.record,
     )
@@ -94,9 +116,13 @@ def analyse(name: str, out: Path, n_points: int, samples: int) -> dict:
     rules = space.node_rules(variant)
     smoothed = smooth_transform(multi, SmoothOptions(sigma=0.5, rule="none", rules=rules))
     got = evaluate(smoothed, points, params, time_param)
-    want = true_means(multi, points, params, time_param, samples)
-    spread = np.maximum(want.std(axis=1), 1e-3)
-    err = np.sqrt(np.mean((got - want) ** 2, axis=1)) / spread
+    want = true_means(as_floats(multi), points, params, time_param, samples)
+    # a node that is (nearly) constant over the points is measured against 1 % of its size
+    scale = np.sqrt(np.mean(want**2, axis=1))
+    spread = np.maximum(np.maximum(want.std(axis=1), 0.01 * scale), 1e-3)
+    # the median over points: intermediate values of the sky (no plane hit) or near the
+    # horizon are heavy-tailed and never reach the picture; they must not decide the ranking
+    err = np.median(np.abs(got - want), axis=1) / spread
     position = {n.id: k for k, n in enumerate(nodes)}
     introduced = []
     for k, n in enumerate(nodes):
@@ -148,7 +174,7 @@ def report(rows, args) -> str:
         f"Machine: {common.machine_line()}. Command: `python benchmarks/smoothing_residual.py "
         f"{' '.join(args.argv)}`. {args.points} random points, true node means from "
         f"{args.samples} jittered samples each; errors of a node's mean relative to its "
-        "spread over the points.\n\n" + table + "\n"
+        "spread over the points (median over the points).\n\n" + table + "\n"
     )
 
 

@@ -7,8 +7,8 @@ whatever their rule, so searching over them is wasted), listed in DFS post-order
 (`Graph.nodes`). A `Variant` is a tuple of `Gene`s aligned with that list:
 
     Gene(rule, samples, rho)   rule in {none, dorn, gaussian, mc, convolve}; samples in {2..32}
-                               for mc (0 otherwise); convolve only on floor, fract and mod
-                               (elsewhere it smooths as gaussian, and is written so)
+                               for mc (0 otherwise); convolve only on floor, fract, mod and
+                               fract(v) < c (elsewhere it smooths as gaussian, written so)
                                rho in {zero, constant, affine} for binary nodes
                                under the gaussian rule ("zero" otherwise: no other rule reads it)
 
@@ -28,7 +28,7 @@ from pathlib import Path
 from dirax.errors import SmoothingError
 from dirax.ir.graph import Graph
 from dirax.ir.ops import Op
-from dirax.transforms.smooth.rules import CONVOLVED_OPS, NO_RULE
+from dirax.transforms.smooth.rules import NO_RULE, convolves
 from dirax.transforms.smooth.transform import (
     CLOSED_FORM,
     MC_SAMPLES,
@@ -169,10 +169,11 @@ def repair(space: Space, variant: Variant) -> Variant:
     """The canonical form of a variant: samples only on MC nodes, ρ only where it is read, and
     every node of a connected MC sub-graph with the sample count the transform will use (its
     root's; spec §8 item 21), so variants that smooth alike are equal. "convolve" differs from
-    "gaussian" on floor, fract and mod only, and is "gaussian" elsewhere."""
+    "gaussian" on floor, fract, mod and fract(v) < c only (`rules.convolves`), and is
+    "gaussian" elsewhere."""
     variant = tuple(
         Gene("gaussian", g.samples, g.rho)
-        if g.rule == "convolve" and n.op not in CONVOLVED_OPS
+        if g.rule == "convolve" and not convolves(n)
         else g
         for g, n in zip(variant, space.nodes, strict=True)
     )

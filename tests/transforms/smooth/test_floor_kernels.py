@@ -66,11 +66,22 @@ def mod_ramp(x, y, p):
     return dx.mod(x, 16.0) / 16.0
 
 
-# program -> the function of the pixel coordinate x it computes
+@dx.program()
+def stripes(x, y, p):
+    wide = dx.select(dx.fract(x / 16.0) >= 0.5, 0.9, 0.1)
+    return wide + dx.select(dx.fract(x / 6.0) < 0.3, 0.1, 0.0)
+
+
+def stripes_of(u: float) -> float:
+    return (0.9 if fract(u / 16.0) >= 0.5 else 0.1) + (0.1 if fract(u / 6.0) < 0.3 else 0.0)
+
+
+# program -> the function of the pixel coordinate x it computes, and its period
 PROGRAMS = {
     "sawtooth": (sawtooth, lambda u: fract(u / 16.0), 16.0),
     "staircase": (staircase, lambda u: math.floor(u / 4.0), 4.0),
     "mod": (mod_ramp, lambda u: fract(u / 16.0), 16.0),
+    "stripes": (stripes, stripes_of, 0.3),  # (jumps at multiples of 0.3 px are a superset)
 }
 
 
@@ -85,6 +96,20 @@ def test_smoothed_programs_match_the_true_convolution(name):
         want = [_convolution(f, c, sigma, period)[0] for c in centres]
         err = np.abs(got - want).max()
         assert err <= 0.01, f"{name} at sigma {sigma} px: max error {err:.4f}"
+
+
+def _threshold_quad(c: float, mu: float, sigma: float) -> float:
+    ks = range(math.floor(mu - 9 * sigma), math.ceil(mu + 9 * sigma) + 1)
+    jumps = [k + d for k in ks for d in (0.0, c)]
+    return gauss_quad(lambda u: float(fract(u) < c), mu, sigma, jumps)
+
+
+@pytest.mark.parametrize("c", [0.25, 0.5, 0.8])
+def test_fract_thresholds_match_quadrature(c):
+    x, s = (a.ravel() for a in np.meshgrid(np.linspace(-2.7, 3.2, 13), [0.05, 0.2, 0.4, 1.5]))
+    (p,) = eval_nodes(lambda ctx, m, v: G.g_fract_below(ctx, m, v, c), x=x, v=s * s)
+    want = [_threshold_quad(c, m, w) for m, w in zip(x, s, strict=True)]
+    np.testing.assert_allclose(p, want, atol=1e-6)
 
 
 def test_convolve_jax_agrees_with_numpy():
@@ -103,3 +128,7 @@ def test_the_search_keeps_convolve_only_where_it_differs():
     variant = repair(space, space.uniform(Gene("convolve")))
     for node, gene in zip(space.nodes, variant, strict=True):
         assert gene.rule == ("convolve" if node.op is Op.FRACT else "gaussian")
+    tiled = Space(compile_graph(stripes))  # fract(v) >= c takes it too, other selects do not
+    variant = repair(tiled, tiled.uniform(Gene("convolve")))
+    kept = {n.op for n, g in zip(tiled.nodes, variant, strict=True) if g.rule == "convolve"}
+    assert kept == {Op.FRACT, Op.GE, Op.LT}

@@ -28,6 +28,13 @@ and the terms left out are below q_3/3π = e^(-18π²σ²)/3π < 2e-8 for σ >= 
 σ² E[fract'(X)] = σ² (1 - Σ_k φ_σ(μ - k)) = -2σ² Σ_n q_n cos(2πnt).
 
 mod(a, m) for a non-random m is m fract(a / m) (`rules.py`).
+
+A tiling pattern `fract(v) < c` (0 < c < 1) is the indicator ⌊x⌋ - ⌊x - c⌋, so
+
+    P(fract X < c) = E[⌊X⌋] - E[⌊X - c⌋]
+
+exactly (`g_fract_below`), where the statistics of fract X followed by a Gaussian step would
+treat fract X, bimodal next to a seam, as Gaussian.
 """
 
 from __future__ import annotations
@@ -113,3 +120,11 @@ def g_fract(ctx: SmoothContext, x: Node, v: Node) -> Moments:
     mean = ctx.where(narrow, ctx.sub(t, f_mean), w_mean)
     var = ctx.where(narrow, narrow_var, w_var)
     return Moments(ctx.where(random, mean, t), ctx.where(random, var, ctx.const(0.0)))
+
+
+# P(fract X < c) = E⌊X⌋ - E⌊X - c⌋ for 0 < c < 1 (the indicator is ⌊x⌋ - ⌊x - c⌋)
+def g_fract_below(ctx: SmoothContext, x: Node, v: Node, c: float) -> Node:
+    upper = g_floor(ctx, x, v).mean
+    lower = g_floor(ctx, ctx.sub(x, ctx.const(c)), v).mean
+    p = ctx.sub(upper, lower)
+    return ctx.minimum(ctx.maximum(p, ctx.const(0.0)), ctx.const(1.0))

@@ -15,7 +15,8 @@ the node's `Stat` (spec §2). Three tables, one per rule family:
 - `CONVOLVE_RULES`: the adaptive Gaussian rules with the exact Gaussian convolution for floor,
   fract and mod (`floor_kernels`: erf sums and their Fourier form) in place of the truncated
   box rows; for fract as a program's output, where the box row's §2.4 truncation (meant for
-  fract as a tiling coordinate) leaves the jumps unsmoothed.
+  fract as a tiling coordinate) leaves the jumps unsmoothed. A tiling test `fract(v) < c`
+  gets its exact probability E⌊V⌋ - E⌊V - c⌋ from v's statistics.
 
 Ops in `NO_RULE` (atan2, ==, !=) have no closed form here: the transform samples them by
 Monte Carlo and warns. Structural ops (leaves, NEIGHBOR) are handled by the transform itself.
@@ -275,7 +276,28 @@ GAUSSIAN_RULES = {
 
 
 # --- adaptive Gaussian with the exact floor / fract / mod rows ----------------------------------
-CONVOLVED_OPS = frozenset({Op.FLOOR, Op.FRACT, Op.MOD})  # where "convolve" differs from "gaussian"
+CONVOLVED_OPS = frozenset({Op.FLOOR, Op.FRACT, Op.MOD})
+
+
+def fract_threshold(node: Node) -> tuple[Node, float, bool] | None:
+    """(the fract node, c, whether the comparison holds below c) of `fract(v) < c`, `c <
+    fract(v)` and the like (>=, <=; 0 < c < 1), else None."""
+    if node.op not in COMPARISON - NO_RULE:
+        return None
+    a, b = node.src
+    fract_first = a.op is Op.FRACT and b.op is Op.CONST
+    if not (fract_first or (b.op is Op.FRACT and a.op is Op.CONST)):
+        return None
+    fract, c = (a, b.arg) if fract_first else (b, a.arg)
+    if not 0.0 < float(c) < 1.0:
+        return None
+    below = (node.op in (Op.LT, Op.LE)) == fract_first  # fract < c, or c > fract
+    return fract, float(c), below
+
+
+def convolves(node: Node) -> bool:
+    """Whether the "convolve" rule smooths `node` otherwise than "gaussian" does."""
+    return node.op in CONVOLVED_OPS or fract_threshold(node) is not None
 
 
 def _convolved_floor(ctx, node, s, rho_mode):
@@ -291,11 +313,23 @@ def _convolved_mod(ctx, node, s, rho_mode):
     return _mod(ctx, node, s, rho_mode, G.g_fract)
 
 
+# fract(v) < c: P(fract V < c) = E⌊V⌋ - E⌊V - c⌋ from v's statistics (other comparisons as gaussian)
+def _convolved_compare(ctx, node, s, rho_mode):
+    pattern = fract_threshold(node)
+    if pattern is None:
+        return _compare(ctx, node, s, rho_mode)
+    fract, c, below = pattern
+    v = ctx.stats[fract.src[0].id]
+    p = G.g_fract_below(ctx, v.mean, v.var, c)
+    return ctx.bernoulli(p if below else ctx.sub(ctx.const(1.0), p))
+
+
 CONVOLVE_RULES = {
     **GAUSSIAN_RULES,
     Op.FLOOR: _convolved_floor,
     Op.FRACT: _convolved_fract,
     Op.MOD: _convolved_mod,
+    **{op: _convolved_compare for op in COMPARISON - NO_RULE},
 }
 
 
