@@ -172,9 +172,7 @@ def repair(space: Space, variant: Variant) -> Variant:
     "gaussian" on floor, fract, mod and fract(v) < c only (`rules.convolves`), and is
     "gaussian" elsewhere."""
     variant = tuple(
-        Gene("gaussian", g.samples, g.rho)
-        if g.rule == "convolve" and not convolves(n)
-        else g
+        Gene("gaussian", g.samples, g.rho) if g.rule == "convolve" and not convolves(n) else g
         for g, n in zip(variant, space.nodes, strict=True)
     )
     genes = [
