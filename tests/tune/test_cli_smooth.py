@@ -12,6 +12,7 @@ from PIL import Image
 
 from dirax.cli.main import main
 from dirax.tune import parse_budget
+from dirax.tune.gl import gl_available
 from dirax.tune.variants import TuneError
 
 PROGRAMS = Path(__file__).with_name("programs.py")
@@ -63,6 +64,7 @@ def test_smooth_writes_every_report(tuned, capsys):
         assert (out / name).is_file(), name
     front = json.loads((out / "front.json").read_text())
     assert front["program"] == "tiny" and front["front"]
+    assert front["timer"] == ("gl" if gl_available() else "jax")  # --timer auto
     times = [m["time"] for m in front["front"]]
     errors = [m["error"] for m in front["front"]]
     assert times == sorted(times) and errors == sorted(errors, reverse=True)  # a real front

@@ -72,6 +72,13 @@ def test_auto_picks_gl_when_there_is_a_context_else_jax(gl, monkeypatch):
         G.harness_for("gl")
 
 
+def test_the_cli_timer_flag_takes_auto_gl_or_jax(capsys):
+    from dirax.cli.main import main
+
+    assert main(["smooth", "tiny.py", "--timer", "opengl"]) == 2
+    assert "invalid choice: 'opengl'" in capsys.readouterr().err
+
+
 def test_gl_evaluator_times_on_gl_and_reads_errors_like_jax(gl):
     space = Space.of(tiny)
     ev = Evaluator(tiny, space, SIZE, points=40, truth_samples=200, gl_min_seconds=0.02)
