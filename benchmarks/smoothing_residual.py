@@ -1,18 +1,16 @@
-"""Where a tuned variant's error comes from (issue 19, point 3): per node, the error its rule
-introduces, and what its smoothed shader spends per pixel.
+"""Where a tuned variant's error comes from (issue 19, point 3): the nodes where it enters,
+and what its smoothed shader spends per pixel.
 
 Reads the picks `smoothing_gl.py` saved (`OUT/SCENE/pick.json`). For each scene, every
 expression node becomes an output of one graph; that graph is smoothed with the pick's rules
 (so each node's smoothed mean comes out) and evaluated at random (x, y, t) points on the
 NumPy reference, and its true mean there is the average of the plain graph over Gaussian-
-jittered samples (σ = 0.5 px). Per node:
-
-    err(k) = median over points of |smoothed mean - true mean| / (spread of the true mean)
-    introduced(k) = err(k) - max(err of its expression-node sources)
-
-so the largest `introduced` names the approximation where the error enters (later nodes
-inherit it). The pick's smoothed graph is also counted: nodes, and erf / exp / sin+cos
-evaluations per pixel (where the time goes).
+jittered samples (σ = 0.5 px). At the worst 20 % of the points (by the picture's error), a
+node whose smoothed mean is off by more than OFF x its spread over the points (at least 5 %
+of its size) while none of its expression-node sources is off is an *origin* of the error
+there; the origins share that point's squared error. The largest shares name the
+approximations where the error enters (later nodes inherit it). The pick's smoothed graph is
+also counted: nodes, and erf / exp / sin+cos evaluations per pixel (where the time goes).
 
     python benchmarks/smoothing_residual.py --out out/bench_smoothing_gl --write
 """
@@ -35,11 +33,13 @@ from dirax.dsl.params import resolve
 from dirax.ir.graph import Graph, copy_into
 from dirax.ir.node import GraphBuilder
 from dirax.ir.ops import DType, Op
+from dirax.smoothing import constant_rho
 from dirax.transforms.smooth import SmoothOptions, smooth_transform
 from dirax.tune import truth as T
 from dirax.tune.variants import Space, load_variant
 
 SECTION = "smoothing_residual"
+OFF = 0.1  # a node's mean is "off" at a point beyond this fraction of its spread
 
 
 def node_graph(graph: Graph, nodes) -> Graph:
@@ -103,6 +103,30 @@ def true_means(graph, points, params, time_param, samples: int, chunk: int = 25)
     return total / samples
 
 
+def origins(graph, nodes, position, got, want, spread):
+    """Blame for the picture's error: at each of the worst 20 % of the points (by output
+    error), the nodes whose smoothed mean is off by more than OFF x their spread while none
+    of their expression-node sources is ("origins") share that point's squared error.
+    Returns (position -> share of the blamed squared error, share of the total squared error
+    at those points that some origin took)."""
+    outs = [position[o.id] for o in graph.outputs if o.id in position]
+    out_err = np.abs(T.clamp(got[outs]) - T.clamp(want[outs])).max(axis=0) ** 2
+    worst = np.nonzero(out_err >= np.quantile(out_err, 0.8))[0]
+    off = np.abs(got - want) > OFF * spread[:, None]
+    sources = [[position[s.id] for s in n.src if s.id in position] for n in nodes]
+    blame: Counter = Counter()
+    taken = 0.0
+    for p in worst:
+        found = [
+            k for k in range(len(nodes)) if off[k, p] and not any(off[s, p] for s in sources[k])
+        ]
+        for k in found:
+            blame[k] += out_err[p] / len(found)
+        taken += out_err[p] if found else 0.0
+    total = max(sum(blame.values()), 1e-30)
+    return {k: v / total for k, v in blame.items()}, taken / max(out_err[worst].sum(), 1e-30)
+
+
 def analyse(name: str, out: Path, n_points: int, samples: int) -> dict:
     program = scenes.scene(name, "plane", "none")
     graph = compile_graph(program)
@@ -114,32 +138,29 @@ def analyse(name: str, out: Path, n_points: int, samples: int) -> dict:
     nodes = space.nodes
     multi = node_graph(graph, nodes)
     rules = space.node_rules(variant)
-    smoothed = smooth_transform(multi, SmoothOptions(sigma=0.5, rule="none", rules=rules))
+    table = constant_rho(graph, (480, 320), params)  # read by nodes on the constant-ρ mode
+    options = SmoothOptions(sigma=0.5, rule="none", rules=rules, rho_table=table)
+    smoothed = smooth_transform(multi, options)
     got = evaluate(smoothed, points, params, time_param)
     want = true_means(as_floats(multi), points, params, time_param, samples)
-    # a node that is (nearly) constant over the points is measured against 1 % of its size
+    # a node that is (nearly) constant over the points is measured against 5 % of its size
     scale = np.sqrt(np.mean(want**2, axis=1))
-    spread = np.maximum(np.maximum(want.std(axis=1), 0.01 * scale), 1e-3)
-    # the median over points: intermediate values of the sky (no plane hit) or near the
-    # horizon are heavy-tailed and never reach the picture; they must not decide the ranking
-    err = np.median(np.abs(got - want), axis=1) / spread
+    spread = np.maximum(np.maximum(want.std(axis=1), 0.05 * scale), 1e-3)
     position = {n.id: k for k, n in enumerate(nodes)}
-    introduced = []
-    for k, n in enumerate(nodes):
-        inherited = max((err[position[s.id]] for s in n.src if s.id in position), default=0.0)
-        introduced.append((err[k] - inherited, n.op.name.lower(), variant[k].name, k))
-    introduced.sort(reverse=True)
+    blame, share = origins(graph, nodes, position, got, want, spread)
     by_op = Counter()
-    for value, op, _, _ in introduced:
-        by_op[op] += max(value, 0.0)
-    pick_graph = smooth_transform(graph, SmoothOptions(sigma=0.5, rule="none", rules=rules))
+    for k, value in blame.items():
+        by_op[f"{nodes[k].op.name.lower()} ({variant[k].name})"] += value
+    top = sorted(blame.items(), key=lambda kv: -kv[1])[:3]
+    pick_graph = smooth_transform(graph, options)
     ops = Counter(n.op for n in pick_graph.nodes)
     return {
         "scene": program.name,
         "pick_error": data.get("error"),
         "pick_time": data.get("time"),
-        "top": introduced[:3],
+        "top": [(v, nodes[k].op.name.lower(), variant[k].name, k) for k, v in top],
         "by_op": by_op.most_common(3),
+        "share": share,
         "nodes": len(pick_graph.nodes),
         "plain_nodes": len(graph.nodes),
         "erf": ops[Op.ERF],
@@ -153,8 +174,9 @@ def report(rows, args) -> str:
         [
             "scene",
             "pick err, time (GL)",
-            "top nodes: introduced err (op, rule, position)",
-            "introduced err by op",
+            "top origins: share of the error (op, rule, position)",
+            "share by op (rule)",
+            "blamed",
             "smoothed nodes (plain)",
             "erf / exp / sin+cos per pixel",
         ],
@@ -162,8 +184,9 @@ def report(rows, args) -> str:
             [
                 r["scene"],
                 f"{r['pick_error']:.3g}, {r['pick_time']:.3g}x",
-                "; ".join(f"{v:.2f} ({op}, {rule}, #{k})" for v, op, rule, k in r["top"]),
-                ", ".join(f"{op} {v:.2f}" for op, v in r["by_op"]),
+                "; ".join(f"{v:.0%} ({op}, {rule}, #{k})" for v, op, rule, k in r["top"]),
+                ", ".join(f"{op} {v:.0%}" for op, v in r["by_op"]),
+                f"{r['share']:.0%}",
                 f"{r['nodes']} ({r['plain_nodes']})",
                 f"{r['erf']} / {r['exp']} / {r['trig']}",
             ]
@@ -173,8 +196,9 @@ def report(rows, args) -> str:
     return (
         f"Machine: {common.machine_line()}. Command: `python benchmarks/smoothing_residual.py "
         f"{' '.join(args.argv)}`. {args.points} random points, true node means from "
-        f"{args.samples} jittered samples each; errors of a node's mean relative to its "
-        "spread over the points (median over the points).\n\n" + table + "\n"
+        f"{args.samples} jittered samples each; origins as in the script's docstring (the "
+        "worst 20 % of the points)."
+        "\n\n" + table + "\n"
     )
 
 
