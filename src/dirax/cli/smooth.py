@@ -100,7 +100,7 @@ def add_parser(sub) -> None:
         "smooth",
         help="tune per-node smoothing rules (antialiasing): a Pareto front of variants",
         description="Genetic search over the smoothing rule of every expression node "
-        "(none, dorn, gaussian, mc:n) for the best trade-offs of error (against a "
+        "(none, dorn, gaussian, mc:n, convolve) for the best trade-offs of error (against a "
         "Gaussian-jittered ground truth) and run time. Writes pareto.png, front.json, "
         "rules.md, strip.png and variant_NN.json (for `dirax render --smooth`) to --out.",
     )
