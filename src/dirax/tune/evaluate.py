@@ -34,7 +34,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dirax.backends import numpy_ref
 from dirax.compile import CompileOptions, lower_graph, transform_graph
 from dirax.dsl.params import resolve
 from dirax.smoothing import constant_rho
@@ -180,15 +179,7 @@ class Evaluator:
 
     def _numpy_values(self, graph) -> np.ndarray:
         """(C, N) values of `graph` at the error points on the NumPy reference (float32)."""
-        n = len(self.points)
-        fields = numpy_ref.evaluate(
-            T.point_graph(graph, self.time_param),
-            (n, 1),
-            self.params,
-            self.points.inputs(n, self.time_param),
-            seed=MC_SEED,
-        ).fields
-        return np.stack([np.asarray(f).reshape(-1)[:n] for f in fields])
+        return T.numpy_values(graph, self.points, self.params, self.time_param, MC_SEED)
 
     def error_of(self, variant: Variant) -> float:
         """The variant's error relative to no AA, not timed and not kept (for attributing the

@@ -12,6 +12,8 @@ and the JAX backend evaluates it over a 1-row grid of as many samples as there a
 - The error is the RMS over points and channels of the difference of values clamped to
   [0, 1], NaN counted as 0. Program outputs are taken to be display (sRGB) values already,
   as `dirax render` writes them, so no colour conversion is applied.
+- `numpy_values` evaluates a graph at points on the NumPy reference instead (the GL timer's
+  errors: no compile).
 - Supersampling with n samples is the program averaged over n jittered positions per pixel,
   one jitted loop (n is a runtime argument, so one compile serves every n).
 """
@@ -23,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dirax.backends import numpy_ref
 from dirax.ir.graph import Graph, copy_into
 from dirax.ir.node import GraphBuilder
 from dirax.ir.ops import Op
@@ -70,6 +73,16 @@ def point_graph(graph: Graph, time_param: str | None) -> Graph:
             record=without_loops(graph.record),  # scored forward only: no loop gradients
         )
     )
+
+
+def numpy_values(graph: Graph, points, params, time_param: str | None, seed: int) -> np.ndarray:
+    """(C, len(points)) values of `graph` at `points` on the NumPy reference backend (float32,
+    as JAX computes them; RANDOM from `seed`): the GL timer's errors, with no XLA compile."""
+    n = len(points)
+    fields = numpy_ref.evaluate(
+        point_graph(graph, time_param), (n, 1), params, points.inputs(n, time_param), seed=seed
+    ).fields
+    return np.stack([np.asarray(f).reshape(-1)[:n] for f in fields])
 
 
 @dataclass(frozen=True)
