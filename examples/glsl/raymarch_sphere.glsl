@@ -3,7 +3,7 @@
 const vec3 SPHERE = vec3(0.1, -0.1, 0.0);  // dirax: param -1 1
 const float RADIUS = 0.7;                  // dirax: param 0.2 1.2
 const vec3 LIGHT = vec3(0.6, 0.7, -0.5);   // dirax: param -1 1
-#define STEPS 8
+#define STEPS 6
 
 float map(vec3 p) {
     return length(p - SPHERE) - RADIUS;
