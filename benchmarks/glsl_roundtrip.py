@@ -74,9 +74,7 @@ def main() -> None:
         row = round_trip(name, flavour, args.size)
         rows.append(row)
         tqdm.write(str(row))
-    print(
-        "\n| built-in | flavour | params | max render diff | max rel. Aδ diff (param) | s |"
-    )
+    print("\n| built-in | flavour | params | max render diff | max rel. Aδ diff (param) | s |")
     print("|---|---|---|---|---|---|")
     for r in rows:
         print(
