@@ -21,6 +21,7 @@ from dirax.dsl.params import Param, resolve
 from dirax.dsl.program import ProgramDef, checked_size
 from dirax.errors import DiraxError, ParamError, check_seed
 from dirax.ir.graph import Graph, ParamSpec
+from dirax.transforms.perforate import Perforate
 from dirax.transforms.random_variables import RandomVariables
 from dirax.transforms.resample import Resample
 
@@ -151,15 +152,23 @@ class Program(ProgramDef):
                 out.update(step.noisy)
         return out
 
-    def derive(self, *, removed=(), size=None, random_variables=None) -> Program:
+    def derive(
+        self, *, removed=(), size=None, random_variables=None, keep_iterations=None
+    ) -> Program:
         """A new program: this one with the components `removed` removed as well (re-traced),
         then drawn over its layout on a grid of `size` = (width, height) samples (the
         `transforms.resample` pass; this program itself when the size is its own), then with
         the `random_variables` pass (a `transforms.random_variables.RandomVariables`; the name
-        gains "+rv"). Declarations, layout and earlier passes carry over."""
+        gains "+rv"). Declarations, layout and earlier passes carry over. `keep_iterations`
+        = N perforates every loop to its first N iterations first (`transforms.perforate`;
+        the name gains "+keepN"; refused when its graph is built if there is no loop)."""
         out = self
         if removed:
             out = out._without_components(removed)
+        if keep_iterations is not None:
+            out = out._with_step(
+                Perforate(int(keep_iterations)), name=f"{out.name}+keep{keep_iterations}"
+            )
         if size is not None:
             out = out._resampled(tuple(size))
         if random_variables is not None:

@@ -63,6 +63,14 @@ def load(folder: Path, expected: dict) -> tuple[dict, dict[str, np.ndarray]]:
 
 
 def _check(path: Path, meta: dict, expected: dict) -> None:
+    # checkpoints from before the other applications are denoising runs
+    application = meta.get("application", "denoise")
+    if application != expected.get("application", "denoise"):
+        raise LearnError(
+            f"checkpoint {str(path)!r} is a `dirax learn {application}` run, this is "
+            f"`dirax learn {expected.get('application')}`: resume it with `dirax learn "
+            f"{application} ... --resume`, or give another --out to start a new run"
+        )
     if meta.get("program_fingerprint") != expected["program_fingerprint"]:
         raise LearnError(
             f"checkpoint {str(path)!r} was trained on program {meta.get('program')!r} "
@@ -77,9 +85,10 @@ def _check(path: Path, meta: dict, expected: dict) -> None:
             f"{expected['features']} {expected['layout_fingerprint']}); the channels the "
             "models read differ. Resume with the same trace options, or give another --out"
         )
-    for key in ("size", "widths"):
-        if meta.get(key) != expected[key]:
+    for key in ("task", "size", "widths"):
+        if meta.get(key, {}) != expected.get(key, {}):
             raise LearnError(
-                f"checkpoint {str(path)!r} has {key} {meta.get(key)}, this run {expected[key]}; "
+                f"checkpoint {str(path)!r} has {key} {meta.get(key)}, this run "
+                f"{expected.get(key)}; "
                 "resume with the settings it was trained with, or give another --out"
             )

@@ -74,8 +74,12 @@ class TileSource:
             cameras.append(camera)
         while len(cameras) < count:  # a program that is nearly constant everywhere
             cameras.append(sample_camera(self.program, rng, (self.size, self.size)))
-        reference = self.colour.supersampled(cameras, self.spp, ref_rng)[..., :3]
-        return Split(cameras, np.clip(reference, 0.0, 1.0))
+        return Split(cameras, self.reference(cameras, ref_rng))
+
+    def reference(self, cameras: list[Camera], rng: np.random.Generator) -> np.ndarray:
+        """The targets of `cameras`: the program's colour at `spp` samples per pixel."""
+        reference = self.colour.supersampled(cameras, self.spp, rng)[..., :3]
+        return np.clip(reference, 0.0, 1.0)
 
     def feature_tiles(self, cameras: list[Camera], rng: np.random.Generator):
         """Raw features (B, S+2M, S+2M, C) at 1 SPP and the offsets drawn (B, S+2M, S+2M, 2).

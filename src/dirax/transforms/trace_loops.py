@@ -94,9 +94,10 @@ class _Chain:
     others: list[tuple[Node, ...]]  # per element after the first: its non-carried operands
 
 
-def _chains(graph: Graph) -> list[_Chain]:
+def _chains(graph: Graph, accept=None) -> list[_Chain]:
     """The loop variables: runs X_1, X_2, ... of nodes on one source line, each updating the
-    one before (`_carried`), that `_is_loop_variable` accepts."""
+    one before (`_carried`), that `accept` (default `_is_loop_variable`) accepts."""
+    accept = _is_loop_variable if accept is None else accept
     link: dict[int, tuple[Node, tuple[Node, ...], bool]] = {}
     for node in graph.nodes:
         carried = _carried(node)
@@ -115,7 +116,7 @@ def _chains(graph: Graph) -> list[_Chain]:
             others.append(other)
             additive = additive and is_additive
         chain = _Chain(elements, additive, others)
-        if _is_loop_variable(chain):
+        if accept(chain):
             chains.append(chain)
     return chains
 
@@ -153,16 +154,12 @@ def reaches_any(roots, targets: set[int], stop: set[int]) -> bool:
     return False
 
 
-def python_loop_iterations(graph: Graph) -> set[int]:
-    """Ids of the earlier iterations of the Python loops (unrolled when traced) that are
-    iterative-improvement loops (Defs 16-19): loops whose every loop-carried variable is
-    iterative additive (X_n = X_{n-1} + Z) or dependent on one (Y_n = select(c, Y_{n-1},
-    f(X, C)), f reading no other carried variable). The loop's variables are the chains of
-    `_chains` whose updates read each other (one loop); its earlier iterations are the nodes
-    read only through the values entering the last iteration."""
-    chains = _chains(graph)
-    if not chains:
-        return set()
+def unrolled_loops(graph: Graph, accept=None) -> list[list[_Chain]]:
+    """The Python loops unrolled when traced, each as its loop-carried variables: the chains
+    of `_chains` (those `accept` takes, default `_is_loop_variable`) grouped so that chains
+    whose updates read each other are one loop. A chain's elements are the variable's value
+    after each iteration, the last one leaving the loop."""
+    chains = _chains(graph, accept)
     owner = {e.id: i for i, chain in enumerate(chains) for e in chain.elements}
     group = list(range(len(chains)))  # union-find: chains whose updates read each other
 
@@ -179,8 +176,18 @@ def python_loop_iterations(graph: Graph) -> set[int]:
     loops: dict[int, list[_Chain]] = {}
     for i, chain in enumerate(chains):
         loops.setdefault(find(i), []).append(chain)
+    return list(loops.values())
+
+
+def python_loop_iterations(graph: Graph) -> set[int]:
+    """Ids of the earlier iterations of the Python loops (unrolled when traced) that are
+    iterative-improvement loops (Defs 16-19): loops whose every loop-carried variable is
+    iterative additive (X_n = X_{n-1} + Z) or dependent on one (Y_n = select(c, Y_{n-1},
+    f(X, C)), f reading no other carried variable). The loop's variables are the chains of
+    `_chains` whose updates read each other (one loop, `unrolled_loops`); its earlier
+    iterations are the nodes read only through the values entering the last one."""
     dropped: set[int] = set()
-    for members in loops.values():
+    for members in unrolled_loops(graph):
         if _is_iterative_improvement(members):
             cuts = [chain.elements[-2] for chain in members]
             outside = reached(graph.outputs, frozenset(n.id for n in cuts))
