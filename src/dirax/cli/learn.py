@@ -1,9 +1,11 @@
-"""The `dirax learn` command: `dirax learn denoise SHADER`, argument parsing and printing only.
+"""The `dirax learn` command: `dirax learn denoise|simplify|postprocess SHADER` and `dirax learn
+analyze FOLDER`, argument parsing and printing only.
 
-Part of the command line (`dirax.cli.main` registers `add_parser`); the work is done by
-`dirax.learn.denoise.learn_denoise` (ch. 6 §6.5.1: the trace model against the RGB and RGBx
-baselines at equal weights). Progress goes to stderr through tqdm; the scores and the files
-written to stdout.
+Part of the command line (`dirax.cli.main` registers `add_parser`); the work is done in
+`dirax.learn` (ch. 6: `denoise.learn_denoise` §6.5.1, `simplify.learn_simplify` §6.5.2,
+`postprocess.learn_postprocess` §6.5.3, each the trace model against the RGB and RGBx baselines
+at equal weights; `importance.analyze` §6.6.1). Progress goes to stderr through tqdm; the
+scores and the files written to stdout.
 """
 
 from __future__ import annotations
@@ -31,31 +33,24 @@ def _progress(total: int, start: int):
     return update
 
 
-def cmd_denoise(args, out) -> int:
-    from dirax.learn.denoise import DenoiseConfig, learn_denoise
+def _loop_settings(args) -> dict:
+    """The TaskConfig fields every image application takes from its flags."""
+    return {
+        "steps": args.steps,
+        "size": args.size,
+        "seed": args.seed,
+        "batch": args.batch,
+        "spp": args.spp,
+        "train_tiles": args.train_tiles,
+        "val_tiles": args.val_tiles,
+        "test_tiles": args.test_tiles,
+        "eval_every": args.eval_every or max(1, args.steps // 20),
+        "target": args.target,
+        "resume": args.resume,
+    }
 
-    check_seed(args.seed)
-    program = load_program(args.shader)
-    folder = Path(args.out or f"out/{program.name}_denoise")
-    config = DenoiseConfig(
-        steps=args.steps,
-        size=args.size,
-        seed=args.seed,
-        batch=args.batch,
-        spp=args.spp,
-        train_tiles=args.train_tiles,
-        val_tiles=args.val_tiles,
-        test_tiles=args.test_tiles,
-        eval_every=args.eval_every or max(1, args.steps // 20),
-        features=args.features,
-        target=args.target,
-        resume=args.resume,
-    )
-    config.check()  # bad settings are refused before the folder is claimed (or made)
-    # checked before any rendering or compiling: a folder holding another run, a file, no
-    # write access; with --force the old run goes only once this one writes its first file
-    with rundir.claim(folder, "learn", force=args.force, resume=bool(args.resume)):
-        summary = learn_denoise(program, folder, config, _progress(args.steps, 0))
+
+def _print_summary(summary: dict, folder: Path, out) -> None:
     for name in ("input", "rgb", "rgbx", "trace"):
         entry = summary[name]
         extra = f" ({entry['weights']} weights, K={entry['k']})" if "weights" in entry else ""
@@ -64,33 +59,88 @@ def cmd_denoise(args, out) -> int:
         print(f"{name:6s} {scored}{extra}{same}", file=out)
     for name in ("summary.json", "compare.png", "curves.png", "checkpoint.npz"):
         print(f"wrote {folder / name}", file=out)
+
+
+def _run(args, out, application: str, make_config, learn, check=None) -> int:
+    """Check the settings (and the program, with `check`) before the folder is claimed (or
+    made), then claim it and learn: a folder holding another run, a file, no write access
+    are refused before any rendering or compiling; with --force the old run goes only once
+    this one writes its first file."""
+    check_seed(args.seed)
+    program = load_program(args.shader)
+    folder = Path(args.out or f"out/{program.name}_{application}")
+    config = make_config(**_loop_settings(args))
+    config.check()
+    if check is not None:
+        check(program, config)
+    with rundir.claim(folder, "learn", force=args.force, resume=bool(args.resume)):
+        summary = learn(program, folder, config, _progress(args.steps, 0))
+    _print_summary(summary, folder, out)
     return 0
 
 
-def add_parser(sub) -> None:
-    """Register `dirax learn` (subcommand `denoise`) on an argparse subparsers object."""
-    p = sub.add_parser(
-        "learn",
-        help="learn from a program's trace: denoising against RGB / RGBx baselines",
-        description="Train a network on a program's trace (every intermediate value) and the "
-        "RGB / RGBx baselines at equal weight counts, side by side (dissertation ch. 6).",
+def cmd_denoise(args, out) -> int:
+    from functools import partial
+
+    from dirax.learn.denoise import DenoiseConfig, learn_denoise
+
+    config = partial(DenoiseConfig, features=args.features)
+    return _run(args, out, "denoise", config, learn_denoise)
+
+
+def cmd_simplify(args, out) -> int:
+    from functools import partial
+
+    from dirax.learn.simplify import SimplifyConfig, learn_simplify, simplified_program
+
+    config = partial(SimplifyConfig, keep_iterations=args.keep_iterations)
+
+    def check(program, config):
+        simplified_program(program, config.keep_iterations)
+
+    return _run(args, out, "simplify", config, learn_simplify, check)
+
+
+def cmd_postprocess(args, out) -> int:
+    from functools import partial
+
+    from dirax.learn.postprocess import PostprocessConfig, learn_postprocess
+    from dirax.learn.simplify import simplified_program
+
+    config = partial(PostprocessConfig, filter=args.filter, keep_iterations=args.keep_iterations)
+
+    def check(program, config):
+        if config.keep_iterations is not None:
+            simplified_program(program, config.keep_iterations)
+
+    return _run(args, out, "postprocess", config, learn_postprocess, check)
+
+
+def cmd_analyze(args, out) -> int:
+    from dirax.learn.importance import IMPORTANCE_FILE, analyze, run_summary
+
+    folder = Path(args.folder)
+    program = load_program(args.shader or run_summary(folder)["run"]["program"])
+    result = analyze(folder, program, top=args.top)
+    print(
+        f"feature importance (Eq. 6.5) of {result['program']}'s trace model on "
+        f"{result['examples']} validation tiles; the {args.top} largest:",
+        file=out,
     )
-    apps = p.add_subparsers(dest="application", metavar="APPLICATION")
-    apps.required = True
-    d = apps.add_parser(
-        "denoise",
-        help="denoise 1-sample-per-pixel renders",
-        description="Inputs: 1 sample per pixel with Gaussian jitter (σ 0.3 px); targets: "
-        "--spp samples per pixel. Writes summary.json, compare.png (input | RGB | RGBx | "
-        "trace | reference), curves.png (validation PSNR), whitening.npz and checkpoint.npz to "
-        "--out. A folder that holds an earlier run is refused (--resume continues a learn run, "
-        "--force replaces it).",
-    )
+    for row in result["top"]:
+        print(f"  {row['theta']:.3e}  {row['what']}", file=out)
+    print(f"wrote {folder / IMPORTANCE_FILE}", file=out)
+    return 0
+
+
+def _image_app(apps, name: str, help: str, description: str, run):
+    """One image application's parser: SHADER and the loop's flags."""
+    d = apps.add_parser(name, help=help, description=description)
     d.add_argument("shader", metavar="SHADER", help=SHADER_HELP)
     d.add_argument("--steps", type=int, default=400, help="training steps (default 400)")
     d.add_argument("--size", type=int, default=64, help="output tile side in pixels (default 64)")
     d.add_argument("--seed", type=int, default=0, help="seed of cameras, jitter, weights")
-    d.add_argument("--out", help="output folder (default out/SHADER_denoise)")
+    d.add_argument("--out", help=f"output folder (default out/SHADER_{name})")
     d.add_argument("--resume", action="store_true", help="continue the run in --out")
     d.add_argument("--force", action="store_true", help=rundir.FORCE_HELP)
     d.add_argument("--batch", type=int, default=4, help="tiles per step (default 4)")
@@ -102,10 +152,84 @@ def add_parser(sub) -> None:
     d.add_argument(
         "--target", type=int, default=200, help="trace channels after subsampling (default 200)"
     )
+    d.set_defaults(run=run)
+    return d
+
+
+FILES = (
+    "Writes summary.json, compare.png (input | RGB | RGBx | trace | reference), curves.png "
+    "(validation PSNR), whitening.npz and checkpoint.npz to --out. A folder that holds an "
+    "earlier run is refused (--resume continues a learn run, --force replaces it)."
+)
+
+
+def add_parser(sub) -> None:
+    """Register `dirax learn` (denoise, simplify, postprocess, analyze) on an argparse
+    subparsers object."""
+    p = sub.add_parser(
+        "learn",
+        help="learn from a program's trace: denoising, simplified shaders, post-processing",
+        description="Train a network on a program's trace (every intermediate value) and the "
+        "RGB / RGBx baselines at equal weight counts, side by side (dissertation ch. 6).",
+    )
+    apps = p.add_subparsers(dest="application", metavar="APPLICATION")
+    apps.required = True
+    d = _image_app(
+        apps,
+        "denoise",
+        "denoise 1-sample-per-pixel renders",
+        "Inputs: 1 sample per pixel with Gaussian jitter (σ 0.3 px); targets: --spp samples "
+        "per pixel. " + FILES,
+        cmd_denoise,
+    )
     d.add_argument(
         "--features",
         choices=("trace", "program"),
         default="trace",
         help="trace: dx.trace(program) (default); program: its own colour only (a check)",
     )
-    d.set_defaults(run=cmd_denoise)
+    s = _image_app(
+        apps,
+        "simplify",
+        "reconstruct the full shader from its loop-perforated version",
+        "Inputs: the trace of SHADER with every loop cut to --keep-iterations iterations, at "
+        "1 sample per pixel; targets: the full SHADER at --spp samples per pixel (ch. 6 "
+        "§6.5.2). " + FILES,
+        cmd_simplify,
+    )
+    s.add_argument(
+        "--keep-iterations",
+        type=int,
+        default=10,
+        help="iterations each loop keeps (default 10; mandelbrot's loop has 20)",
+    )
+    from dirax.learn.filters import FILTERS
+
+    q = _image_app(
+        apps,
+        "postprocess",
+        "learn a post-processing filter of the reference jointly with denoising",
+        "Inputs: the trace of SHADER at 1 sample per pixel; targets: --filter applied to "
+        "SHADER at --spp samples per pixel (ch. 6 §6.5.3). " + FILES,
+        cmd_postprocess,
+    )
+    q.add_argument(
+        "--filter",
+        default="blur",
+        help="; ".join(f"{n}: {f.description}" for n, f in FILTERS.items()) + " (default blur)",
+    )
+    q.add_argument(
+        "--keep-iterations",
+        type=int,
+        help="inputs from the loop-perforated SHADER instead (the chapter's Simp Sharpen)",
+    )
+    a = apps.add_parser(
+        "analyze",
+        help="feature importance (Eq. 6.5) of a finished run's trace model",
+        description="Θ of every trace channel of the trace model in FOLDER (its best-"
+        "validation parameters) on the run's validation tiles; writes importance.json.",
+    )
+    a.add_argument("folder", metavar="FOLDER", help="the --out folder of a dirax learn run")
+    a.add_argument("--shader", help="the program, when the run's is not a built-in")
+    a.add_argument("--top", type=int, default=20, help="channels to list (default 20)")
+    a.set_defaults(run=cmd_analyze)

@@ -48,14 +48,19 @@ def _expected(program, layout: FeatureLayout, config: DenoiseConfig) -> dict:
     return shared.expected(denoise_task(program, layout), config)
 
 
+def make_task(program, config: DenoiseConfig, out: Path) -> shared.Task:
+    """The denoising task of `program` under `config` (its whitening loaded on resume)."""
+    layout, traced = shared.input_layout(
+        program, config.features, config.target, out, config.resume
+    )
+    return denoise_task(program, layout, traced)
+
+
 def learn_denoise(program, out, config: DenoiseConfig, progress=None) -> dict:
     """Train, evaluate and write summary.json, compare.png, curves.png into `out`."""
     out = Path(out)
     config.check()
-    layout, traced = shared.input_layout(
-        program, config.features, config.target, out, config.resume
-    )
-    session = shared.start(denoise_task(program, layout, traced), out, config)
+    session = shared.start(make_task(program, config, out), out, config)
     shared.train(session, progress)
     summary, panels = shared.evaluate(session)
     # the summary's entries, one per model and "input"; "run" says what was learnt

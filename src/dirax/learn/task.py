@@ -23,6 +23,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -95,9 +96,9 @@ class Task:
     """What one application learns: inputs from `layout`, targets from `program`."""
 
     application: str  # "denoise", "simplify", "postprocess": a checkpoint says which
-    program: object  # the target's program: its parameters are the cameras, its colour the GT
+    program: Any  # the target's program: its parameters are the cameras, its colour the GT
     layout: FeatureLayout
-    traced: object = None  # the TracedProgram of a trace layout (loads its whitening)
+    traced: Any = None  # the TracedProgram of a trace layout (loads its whitening)
     details: dict = field(default_factory=dict)  # settings a resumed run must share
     target: Callable[[np.ndarray], np.ndarray] | None = None  # (B, H, W, 3) -> same: a filter
     target_margin: int = 0  # pixels `target` reads past the tile on each side
