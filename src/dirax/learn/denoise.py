@@ -35,7 +35,7 @@ class DenoiseConfig(TaskConfig):
 
 
 def _layout(program, config: DenoiseConfig, out: Path) -> FeatureLayout:
-    return shared.input_layout(program, config.features, config.target, out, config.resume)[0]
+    return shared.input_layout(program, config.features, config.target)[0]
 
 
 def denoise_task(program, layout: FeatureLayout, traced=None) -> shared.Task:
@@ -50,9 +50,7 @@ def _expected(program, layout: FeatureLayout, config: DenoiseConfig) -> dict:
 
 def make_task(program, config: DenoiseConfig, out: Path) -> shared.Task:
     """The denoising task of `program` under `config` (its whitening loaded on resume)."""
-    layout, traced = shared.input_layout(
-        program, config.features, config.target, out, config.resume
-    )
+    layout, traced = shared.input_layout(program, config.features, config.target)
     return denoise_task(program, layout, traced)
 
 

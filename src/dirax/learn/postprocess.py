@@ -35,7 +35,7 @@ def postprocess_task(program, config: PostprocessConfig, out: Path) -> shared.Ta
     source = program
     if config.keep_iterations is not None:
         source = simplified_program(program, config.keep_iterations)
-    layout, traced = shared.input_layout(source, "trace", config.target, out, config.resume)
+    layout, traced = shared.input_layout(source, "trace", config.target)
     details: dict[str, object] = {"filter": chosen.name, "filter_description": chosen.description}
     if config.keep_iterations is not None:
         details = {**details, "keep_iterations": config.keep_iterations}

@@ -40,7 +40,7 @@ def simplified_program(program, keep_iterations: int):
 def simplify_task(program, config: SimplifyConfig, out: Path) -> shared.Task:
     """Inputs: the trace of the perforated program; targets: `program` supersampled."""
     simplified = simplified_program(program, config.keep_iterations)
-    layout, traced = shared.input_layout(simplified, "trace", config.target, out, config.resume)
+    layout, traced = shared.input_layout(simplified, "trace", config.target)
     details = {"keep_iterations": config.keep_iterations, "input_program": simplified.name}
     return shared.Task("simplify", program, layout, traced, details)
 

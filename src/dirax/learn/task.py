@@ -105,16 +105,12 @@ class Task:
     models: dict[str, ModelSpec] = field(default_factory=dict)  # {}: `default_models`
 
 
-def input_layout(program, features: str, target: int | None, out: Path, resume: bool):
+def input_layout(program, features: str, target: int | None):
     """(layout, traced): `program`'s colour ("program") or `dx.trace(program, target)`
-    ("trace"; traced is its TracedProgram, whose whitening a resumed run loads from `out`)."""
+    ("trace"; traced is its TracedProgram, whose whitening `start` fits or, resuming, loads)."""
     if features == "program":
         return program_layout(program), None
-    layout, traced = trace_layout(program, target)
-    path = out / WHITENING_FILE
-    if resume and path.is_file():
-        layout.whitening = traced.load_whitening(path)
-    return layout, traced
+    return trace_layout(program, target)
 
 
 def _default_widths(layout: FeatureLayout) -> dict[str, tuple[int, int]]:
@@ -217,6 +213,9 @@ def start(task: Task, out: Path, config) -> Session:
     config.check()
     out.mkdir(parents=True, exist_ok=True)  # (a --force run's old files go at its first write)
     loaded = checkpoint.load(out, expected(task, config)) if config.resume else None
+    whitening = out / WHITENING_FILE
+    if loaded is not None and task.traced is not None and whitening.is_file():
+        task.layout.whitening = task.traced.load_whitening(whitening)
     source = TaskSource(task, config.size, config.spp, config.seed)
     n_in = {name: len(m.channels) + OFFSET_CHANNELS for name, m in models_of(task).items()}
     runs = {
