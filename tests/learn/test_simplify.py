@@ -63,9 +63,12 @@ def test_perforation_keeps_n_iterations(keep):
     got = perforated.render(48, 48, params=PARAMS)
     want = _mandelbrot_by_hand(keep).render(48, 48, params=PARAMS)
     np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-6)
-    full = mandelbrot.render(48, 48, params=PARAMS)
-    assert np.abs(got - full).max() > 0.1  # the perforated loop does change the picture
     assert len(perforated.graph.nodes) < len(mandelbrot.graph.nodes)
+
+
+def test_perforation_changes_the_picture():
+    got = mandelbrot.derive(keep_iterations=10).render(48, 48, params=PARAMS)
+    assert np.abs(got - mandelbrot.render(48, 48, params=PARAMS)).max() > 0.1
 
 
 def test_loop_bound_is_the_loops_iterations():
