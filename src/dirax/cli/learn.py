@@ -188,6 +188,11 @@ def add_parser(sub) -> None:
         default="trace",
         help="trace: dx.trace(program) (default); program: its own colour only (a check)",
     )
+    _simplify_and_postprocess(apps)
+    _analyze(apps)
+
+
+def _simplify_and_postprocess(apps) -> None:
     s = _image_app(
         apps,
         "simplify",
@@ -223,6 +228,9 @@ def add_parser(sub) -> None:
         type=int,
         help="inputs from the loop-perforated SHADER instead (the chapter's Simp Sharpen)",
     )
+
+
+def _analyze(apps) -> None:
     a = apps.add_parser(
         "analyze",
         help="feature importance (Eq. 6.5) of a finished run's trace model",
