@@ -73,6 +73,7 @@ class AudioFitResult:
     wall_seconds: float
     rendered_terms: np.ndarray  # (3, windows) of `audio` itself (time-domain filters)
     files: dict = field(default_factory=dict)
+    restart_params: list = field(default_factory=list)  # every restart's read-out params
 
     @property
     def loss(self) -> float:
@@ -359,6 +360,7 @@ def _result(objective: Objective, state: LoopState, target: Target, config) -> A
         history=history,
         wall_seconds=float(state.wall),
         rendered_terms=rendered,
+        restart_params=[_json_params(p, model.synth) for p in params],
     )
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -19,6 +20,7 @@ WAVEFORMS = ("sin", "square", "triangle", "saw")  # the categorical choices, in 
 MODULATORS = 4  # Figure 4.1: one carrier, four modulators
 NOISE_ADSR = ("shared", "own")
 BUTTERWORTH_ORDERS = (1, 2, 4)
+SOFTMAX_TEMPERATURE = 0.2  # smooth_waveforms' mix: softmax(mu / T); mu starts in U[0, 1]
 
 
 @dataclass(frozen=True)
@@ -30,6 +32,11 @@ class SynthOptions:
     noise: filtered white noise is added (its own filter chain, output channel 1).
     noise_adsr: "shared" (the noise uses the FM branch's ADSR) or "own" (five more params).
     butterworth_order: order of the Butterworth low/high-pass pair (each filter chain).
+    smooth_waveforms: 0 (default) plays the sharp waveforms and the stochastic argmax choice.
+        K > 0 is the relaxation of today's JAX synths (SynthAX/torchsynth, DiffMoog), kept as
+        a baseline (`dirax synth-compare`'s tanh): square = tanh(K·sin 2πφ), saw = the sharp
+        ramp times tanh(K·sin(π·s)) with s its phase in [0, 1) (continuous at the wrap), and
+        the waveform a softmax(mu / SOFTMAX_TEMPERATURE)-weighted mix instead of a choice.
     """
 
     exp_release: bool = False
@@ -37,6 +44,7 @@ class SynthOptions:
     noise: bool = False
     noise_adsr: str = "shared"
     butterworth_order: int = 2
+    smooth_waveforms: float = 0.0
 
     def __post_init__(self):
         for key in ("exp_release", "am", "noise"):
@@ -52,6 +60,14 @@ class SynthOptions:
         if isinstance(order, bool) or order not in BUTTERWORTH_ORDERS:
             raise ParamError(
                 f"synth option 'butterworth_order' is one of {BUTTERWORTH_ORDERS}, got {order!r}"
+            )
+
+        sharpness = self.smooth_waveforms
+        number = isinstance(sharpness, int | float) and not isinstance(sharpness, bool)
+        if not number or not math.isfinite(sharpness) or sharpness < 0:
+            raise ParamError(
+                "synth option 'smooth_waveforms' is a sharpness K >= 0 (0: the sharp waveforms; "
+                f"e.g. 10: tanh-smoothed square and saw), got {sharpness!r}"
             )
 
     def to_dict(self) -> dict:

@@ -24,7 +24,7 @@ from typing import cast
 
 import numpy as np
 
-from dirax.audio.options import WAVEFORMS, SynthOptions, synth_options
+from dirax.audio.options import SOFTMAX_TEMPERATURE, WAVEFORMS, SynthOptions, synth_options
 from dirax.audio.registry import OSCILLATORS, count, declarations
 from dirax.dsl import functions as dx
 from dirax.dsl.choice import choice
@@ -62,8 +62,52 @@ def saw(phi):
 WAVEFORM_FUNCTIONS = {"sin": sine, "square": square, "triangle": triangle, "saw": saw}
 
 
-def oscillator(phi, mu, sigma):
-    """The categorical waveform: `dx.choice` over the four waveforms at phase `phi`."""
+# --- the relaxation of today's JAX synths (options.smooth_waveforms = K > 0): a baseline -------
+
+
+def tanh(x):
+    """tanh(x) = 1 - 2 / (exp(2x) + 1), its argument clamped to ±15 (|tanh| = 1 - 2e-13
+    there), so exp never overflows; dirax has no tanh op."""
+    return 1.0 - 2.0 / (dx.exp(2.0 * dx.clamp(x, -15.0, 15.0)) + 1.0)
+
+
+def smooth_waveform_functions(sharpness: float) -> dict:
+    """SynthAX/torchsynth-style waveforms: square = tanh(K·sin 2πφ); saw = the sharp ramp
+    2s - 1 (s = fract(φ + ½)) times tanh(K·sin πs), which is 0 at both ends of the ramp, so
+    the product is continuous at the wrap and plain AD differentiates it. Both tend to the
+    sharp waveforms away from their jumps as K grows; sin and triangle are continuous as is."""
+
+    def smooth_square(phi):
+        return tanh(sharpness * dx.sin(TWO_PI * phi))
+
+    def smooth_saw(phi):
+        ramp = dx.fract(phi + 0.5)
+        return (2.0 * ramp - 1.0) * tanh(sharpness * dx.sin(math.pi * ramp))
+
+    return {"sin": sine, "square": smooth_square, "triangle": triangle, "saw": smooth_saw}
+
+
+def softmax_mix(values, mu):
+    """sum_c softmax(mu / T)_c · values_c (DiffMoog's and SynthAX's mix of waveforms)."""
+    scaled = [m / SOFTMAX_TEMPERATURE for m in mu]
+    top = scaled[0]
+    for s in scaled[1:]:
+        top = dx.max(top, s)
+    weights = [dx.exp(s - top) for s in scaled]  # shifted by the max: no overflow
+    total, mixed = weights[0], weights[0] * values[0]
+    for w, v in zip(weights[1:], values[1:], strict=True):
+        total, mixed = total + w, mixed + w * v
+    return mixed / total
+
+
+def oscillator(phi, mu, sigma, sharpness: float = 0.0):
+    """The categorical waveform: `dx.choice` over the four waveforms at phase `phi`; with a
+    `sharpness` K > 0 the smoothed waveforms' softmax mix instead (sigma unused)."""
+    if sharpness > 0:
+        table = smooth_waveform_functions(sharpness)
+        return softmax_mix(
+            [table[w](phi) for w in WAVEFORMS], [mu[c] for c in range(len(WAVEFORMS))]
+        )
     return choice([WAVEFORM_FUNCTIONS[w](phi) for w in WAVEFORMS], mu, sigma)
 
 
@@ -91,14 +135,15 @@ def adsr(t, stages, note_off, *, exp_release=False, am=None):
     return level * tail
 
 
-def _voice(t, p):
+def _voice(t, p, sharpness: float = 0.0):
     f_c = dx.exp(LN2 * p.carrier_log2hz)
     modulation = 0.0
     for k, osc in enumerate(OSCILLATORS[1:]):
         phase = p.ratio[k] * f_c * t
-        w = oscillator(phase, getattr(p, f"{osc}_mu"), getattr(p, f"{osc}_sigma"))
+        w = oscillator(phase, getattr(p, f"{osc}_mu"), getattr(p, f"{osc}_sigma"), sharpness)
         modulation = modulation + p.index[k] * w
-    return oscillator(f_c * t + modulation / TWO_PI, p.carrier_mu, p.carrier_sigma)
+    phase = f_c * t + modulation / TWO_PI
+    return oscillator(phase, p.carrier_mu, p.carrier_sigma, sharpness)
 
 
 def synth_function(options: SynthOptions):
@@ -107,7 +152,7 @@ def synth_function(options: SynthOptions):
     def fm_synth(t, p):
         am = p.am if options.am else None
         envelope = adsr(t, p.adsr, p.note_off, exp_release=options.exp_release, am=am)
-        fm = p.gain * envelope * _voice(t, p)
+        fm = p.gain * envelope * _voice(t, p, float(options.smooth_waveforms))
         if not options.noise:
             return dx.vec2(fm, 0.0)
         # white noise of unit variance, one draw per sample and seed (decision 10)

@@ -40,6 +40,7 @@ from dirax.cli import (
     sequence,
     smooth,
     synth,
+    synth_compare,
     trace,
     view,
 )
@@ -61,6 +62,7 @@ COMMANDS = (
     smooth,
     trace,
     synth,
+    synth_compare,
     learn,
 )
 

@@ -119,7 +119,7 @@ class CompareResult:
     files: dict = field(default_factory=dict)
 
     def summary(self) -> dict:
-        return _json_safe(
+        return json_safe(
             {
                 "program": self.program,
                 "size": list(self.size),
@@ -135,23 +135,29 @@ def parse_methods(methods) -> tuple[str, ...]:
     """None (all), "a,b" or names -> canonical names in METHODS order; ours always included
     (it sets the threshold and the budget). Case, '-', '_' and '/' are ignored: cmaes,
     CMA_ES and cma-es all name CMA-ES."""
+    return parse_method_names(methods, METHODS, always=("ours",))
+
+
+def parse_method_names(methods, valid, always=(), error=DiraxError) -> tuple[str, ...]:
+    """`parse_methods` over any list of `valid` names (`always` joins every choice); an
+    unknown name raises `error` listing the valid ones."""
     if methods is None:
-        return METHODS
+        return tuple(valid)
     names = methods.split(",") if isinstance(methods, str) else list(methods)
-    keys = {re.sub(r"[^a-z]", "", m): m for m in METHODS}
-    chosen, unknown = {"ours"}, []
+    keys = {re.sub(r"[^a-z0-9]", "", m): m for m in valid}
+    chosen, unknown = set(always), []
     for name in names:
-        key = re.sub(r"[^a-z]", "", str(name).lower())
+        key = re.sub(r"[^a-z0-9]", "", str(name).lower())
         if key in keys:
             chosen.add(keys[key])
         elif key:
             unknown.append(str(name).strip())
     if unknown:
-        raise DiraxError(
+        raise error(
             f"unknown method(s) {', '.join(repr(u) for u in unknown)}; valid methods are "
-            f"{', '.join(METHODS)}"
+            f"{', '.join(valid)}"
         )
-    return tuple(m for m in METHODS if m in chosen)
+    return tuple(m for m in valid if m in chosen)
 
 
 def _half_parameters(program, size, random_variables: bool) -> int:
@@ -414,11 +420,11 @@ def write_outputs(out_dir, result: CompareResult) -> dict[str, Path]:
     return files
 
 
-def _json_safe(value):
+def json_safe(value):
     if isinstance(value, dict):
-        return {str(k): _json_safe(v) for k, v in value.items()}
+        return {str(k): json_safe(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
+        return [json_safe(v) for v in value]
     if isinstance(value, (np.floating, float)):
         return float(value) if math.isfinite(value) else None
     if isinstance(value, np.integer):

@@ -103,11 +103,21 @@ SYNTH_FIT_FILES = (
     "summary.json",
 )
 
+# what `dirax synth-compare` writes (`audio.compare.write_outputs`)
+SYNTH_COMPARE_FILES = ("summary.json", "table.md", "convergence.png", "best_[a-z]*.wav")
+
 # what `dirax learn denoise` writes (`learn.report`, `learn.checkpoint.save`, the whitening of
 # `learn.denoise`)
 LEARN_FILES = ("checkpoint.npz", "whitening.npz", "summary.json", "compare.png", "curves.png")
 
 RUN_KINDS = (
+    # before "compare" (both write table.md): its best_METHOD.wav tell it apart
+    RunKind(
+        "synth-compare",
+        "a synth-compare run",
+        ("best_[a-z]*.wav",),
+        SYNTH_COMPARE_FILES,
+    ),
     RunKind(
         "compare",
         "a compare run",
