@@ -22,13 +22,15 @@ Interface (see docs/audio.md, "Interface"):
 
 Fitting half (docs/audio.md, "Sound matching"): `fit(synth, target, ...) -> AudioFitResult`,
 `load_target` / `write_wav` (soundfile, soxr), `SpectralLoss` (§4.3.2) and the pluggable
-`DeepFeatureLoss` slot.
+`DeepFeatureLoss` slot. `compare(synth, target, ...) -> SynthCompareResult`: Aδ beside AD,
+tanh + AD, NSGA-II and CMA-ES at equal wall time (docs/audio.md, "Comparing methods").
 """
 
 from __future__ import annotations
 
 from dirax.audio import filters
 from dirax.audio.clamp import clamp_params, clamp_rule
+from dirax.audio.compare import SynthCompareResult, compare
 from dirax.audio.losses import DeepFeatureLoss, SpectralLoss
 from dirax.audio.matching import AudioFitInterrupted, AudioFitResult, fit
 from dirax.audio.options import WAVEFORMS, SynthOptions, synth_options
@@ -50,6 +52,8 @@ __all__ = [
     "SynthOptions",
     "clamp_params",
     "clamp_rule",
+    "compare",
+    "SynthCompareResult",
     "filters",
     "fm_synth",
     "random_start",

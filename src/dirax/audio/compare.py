@@ -220,7 +220,8 @@ def compare(
     writes summary.json, table.md, convergence.png and best_METHOD.wav there."""
     names = parse_methods(methods, synth)
     _check(restarts, iters, budget_factor, threshold, population)
-    target = target_of(target, int(rate or getattr(synth, "rate", DEFAULT_RATE)), max(windows))
+    working_rate = rate if rate is not None else getattr(synth, "rate", DEFAULT_RATE)
+    target = target_of(target, int(working_rate), max(windows))
     say = _Say(progress)
     for note in target.notes:
         say(note)

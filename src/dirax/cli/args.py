@@ -4,13 +4,16 @@ Part of the command line (`dirax.cli`): every command module imports this one (a
 `dirax.cli.output`), never `dirax.cli.main` nor another command module, so the CLI has no
 import circle. Here lives the one `parse_size`, the one `read_params` (defined in
 `dirax.loader`, which `dirax.view` uses too, and exported from here), the one exit-code
-table, and the `add_argument` calls that several commands repeat word for word.
+table, the `add_argument` calls that several commands repeat word for word, and the SYNTH
+argument of the synth commands (`make_synth`, `read_options`).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import re
+from pathlib import Path
 
 from dirax.errors import DiraxError
 from dirax.loader import read_params
@@ -147,6 +150,45 @@ def add_target_arguments(p, default_out: str, iters_help: str) -> None:
     )
 
 
+# --- the synth commands (synth-fit, synth-render, synth-compare) ---------------------------
+
+SYNTH_HELP = "fm (the FM synth of Figure 4.1) or path/to/file.py[:NAME] (a program over t)"
+
+
+def read_options(path: str | None) -> dict:
+    """The JSON object of synth options in FILE ({} without one); errors name the file."""
+    if path is None:
+        return {}
+    try:
+        document = json.loads(Path(path).read_text(encoding="utf-8"))
+    except OSError as error:
+        raise DiraxError(f"--options {path}: cannot read it ({error})") from None
+    except json.JSONDecodeError as error:
+        raise DiraxError(
+            f"--options {path}: not JSON ({error}); write an object such as "
+            '{"noise": true, "exp_release": false}'
+        ) from None
+    if not isinstance(document, dict):
+        raise DiraxError(
+            f"--options {path}: expected a JSON object of synth options, got "
+            f"{type(document).__name__}"
+        )
+    return document
+
+
+def make_synth(name: str, options: dict, rate: int, seconds: float):
+    """The synth SYNTH names, laid out at `rate` for a clip of `seconds`."""
+    if name == "fm":
+        from dirax.audio import fm_synth, synth_options
+
+        return fm_synth(synth_options(options), rate=rate, duration=max(seconds, 1e-3))
+    if options:
+        raise DiraxError("--options sets the FM synth's modules; a program file takes none")
+    from dirax.loader import load_program
+
+    return load_program(name)
+
+
 __all__ = [
     "BACKENDS",
     "EXIT_ERROR",
@@ -155,11 +197,14 @@ __all__ = [
     "SHADER_HELP",
     "SOURCE_HELP",
     "SPEC_HELP",
+    "SYNTH_HELP",
     "add_backend_argument",
     "add_max_memory_argument",
     "add_program_argument",
     "add_target_arguments",
     "attach_dash_values",
+    "make_synth",
+    "read_options",
     "check_seed",
     "is_scene",
     "optional_size",

@@ -11,45 +11,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from dirax.cli.args import SYNTH_HELP, make_synth, read_options
 from dirax.cli.output import check_output_folder
 from dirax.errors import AudioError, DiraxError
 from dirax.optimize import rundir
-
-SYNTH_HELP = "fm (the FM synth of Figure 4.1) or path/to/file.py[:NAME] (a program over t)"
-
-
-def read_options(path: str | None) -> dict:
-    """The JSON object of synth options in FILE ({} without one); errors name the file."""
-    if path is None:
-        return {}
-    try:
-        document = json.loads(Path(path).read_text(encoding="utf-8"))
-    except OSError as error:
-        raise DiraxError(f"--options {path}: cannot read it ({error})") from None
-    except json.JSONDecodeError as error:
-        raise DiraxError(
-            f"--options {path}: not JSON ({error}); write an object such as "
-            '{"noise": true, "exp_release": false}'
-        ) from None
-    if not isinstance(document, dict):
-        raise DiraxError(
-            f"--options {path}: expected a JSON object of synth options, got "
-            f"{type(document).__name__}"
-        )
-    return document
-
-
-def make_synth(name: str, options: dict, rate: int, seconds: float):
-    """The synth SYNTH names, laid out at `rate` for a clip of `seconds`."""
-    if name == "fm":
-        from dirax.audio import fm_synth, synth_options
-
-        return fm_synth(synth_options(options), rate=rate, duration=max(seconds, 1e-3))
-    if options:
-        raise DiraxError("--options sets the FM synth's modules; a program file takes none")
-    from dirax.loader import load_program
-
-    return load_program(name)
 
 
 def print_fit(result, out) -> None:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from dirax.cli.synth import SYNTH_HELP, make_synth, read_options
+from dirax.cli.args import SYNTH_HELP, make_synth, read_options
 from dirax.optimize import rundir
 
 
