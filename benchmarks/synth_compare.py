@@ -5,9 +5,11 @@ rendered by the FM synth) and on the bundled instrument notes (examples/sounds/*
 Per in-domain target and method: successes (relative multi-resolution spectral distance of
 the read-out result below --threshold), the best distance, the expected time to success
 (Table 3.2 style), whether the best result's carrier waveform (and all five waveforms) equal
-the target's, and its pitch verdict (YIN f0 of the best result against the target's:
-match within a semitone, octave error when within a semitone of a nonzero whole number of
-octaves, off otherwise; `dirax.audio.pitch`). Per instrument: each method's best distance.
+the target's, and its pitch verdict: the best result's carrier frequency against the
+target's known one (match within a semitone; an octave error when within a semitone of a
+nonzero whole number of octaves; off otherwise; `dirax.audio.pitch.pitch_verdict`), and the
+same verdict on YIN f0 estimates of both sounds where YIN finds a pitch (these inharmonic FM
+targets mostly have none). Per instrument: each method's best distance and YIN verdict.
 Rows are appended to --out (JSON lines) as they finish, so a cut-off run keeps its targets;
 no new target starts after --minutes.
 
@@ -27,6 +29,7 @@ import numpy as np
 
 import dirax as dx
 from dirax.audio.compare import METHODS, compare
+from dirax.audio.pitch import pitch_verdict
 
 SOUNDS = Path(__file__).resolve().parent.parent / "examples" / "sounds"
 
@@ -57,6 +60,7 @@ def in_domain_row(k: int, args) -> dict:
             "waveforms_ok": sum(m["waveforms"].get(o) == w for o, w in true_waves.items()),
             "pitch": m["pitch"],
             "carrier_octaves": math.log2(found_hz / row["true_carrier_hz"]),
+            "restart_distance": m["restart_distance"],
         }
     return row
 
@@ -92,6 +96,51 @@ def _compare(synth, target, args, threshold):
     )
 
 
+def summarize(path: Path) -> str:
+    """Markdown tables of the rows in `path`: in-domain totals per method, then instruments."""
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    inside = [r for r in rows if r["kind"] == "in-domain"]
+    methods = list(inside[0]["methods"]) if inside else []
+    lines = [
+        f"In-domain: {len(inside)} targets.",
+        "",
+        "| Method | Successes | Targets reached | Exp. time to success (s, median over "
+        "reached targets) | Median best distance | Lowest of all (targets) | Carrier waveform | All 5 waveforms | "
+        "Carrier f0 match | Carrier octave errors | Renders (median) | YIN octave errors / "
+        "pitched |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    winners = [min(r["methods"], key=lambda n: r["methods"][n]["best_distance"]) for r in inside]
+    for name in methods:
+        ms = [r["methods"][name] for r in inside]
+        reached = [m for m in ms if m["succeeded"] > 0]
+        times = [m["expected_time_to_success_s"] for m in reached]
+        # the carrier frequency of the best result against the target's known one (YIN finds
+        # no pitch in most of these inharmonic FM targets: its verdicts are mostly "unknown")
+        pitch = [pitch_verdict(2.0 ** m["carrier_octaves"], 1.0) for m in ms]
+        yin = [m["pitch"] for m in ms]
+        time_cell = f"{np.median(times):.3g}" if times else "×"
+        lines.append(
+            f"| {name} | {sum(m['succeeded'] for m in ms)}/{sum(m['restarts'] for m in ms)} | "
+            f"{len(reached)}/{len(ms)} | {time_cell} | "
+            f"{np.median([m['best_distance'] for m in ms]):.3g} | {winners.count(name)} | "
+            f"{sum(m['carrier_ok'] for m in ms)}/{len(ms)} | "
+            f"{sum(m['waveforms_ok'] == 5 for m in ms)}/{len(ms)} | "
+            f"{pitch.count('match')}/{len(ms)} | "
+            f"{sum(p.startswith('octave') for p in pitch)}/{len(ms)} | "
+            f"{int(np.median([m['evaluations'] for m in ms]))} | "
+            f"{sum(y.startswith('octave') for y in yin)}/{sum(y != 'unknown' for y in yin)} |"
+        )
+    wavs = [r for r in rows if r["kind"] == "instrument"]
+    if wavs:
+        lines += ["", "| Instrument | " + " | ".join(wavs[0]["methods"]) + " |"]
+        lines.append("|---" * (len(wavs[0]["methods"]) + 1) + "|")
+        for r in wavs:
+            cells = [f"{m['best_distance']:.3g} ({m['pitch']})" for m in r["methods"].values()]
+            lines.append(f"| {r['target']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--targets", type=int, default=10)
@@ -109,7 +158,11 @@ def main() -> None:
     parser.add_argument("--minutes", type=float, default=15.0)
     parser.add_argument("--out", default="benchmarks/out/synth_compare.jsonl")
     parser.add_argument("--quiet", action="store_true")
+    parser.add_argument("--summarize", action="store_true", help="print the tables of --out")
     args = parser.parse_args()
+    if args.summarize:
+        print(summarize(Path(args.out)))
+        return
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
