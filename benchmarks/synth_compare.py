@@ -105,7 +105,8 @@ def summarize(path: Path) -> str:
         f"In-domain: {len(inside)} targets.",
         "",
         "| Method | Successes | Targets reached | Exp. time to success (s, median over "
-        "reached targets) | Median best distance | Lowest of all (targets) | Carrier waveform | All 5 waveforms | "
+        "reached targets) | Median best distance | Lowest of all (targets) | Carrier waveform "
+        "| All 5 waveforms | "
         "Carrier f0 match | Carrier octave errors | Renders (median) | YIN octave errors / "
         "pitched |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|",
