@@ -19,6 +19,11 @@ import numpy as np
 from dirax.compile import CompileOptions, compile_graph, evaluate
 from dirax.dsl.params import resolve
 from dirax.errors import GradientError, check_seed
+from dirax.transforms.adelta import AdeltaOptions
+from dirax.transforms.adelta.assignment import ASSIGNMENTS
+
+# which pixel keeps an edge's jump in a gradient map (RESULTS.md "Sharp gradient maps")
+MAP_ASSIGNMENT = "root"
 
 
 def cotangent_fields(program, cotangent) -> tuple[tuple[int, ...], dict[str, np.ndarray]]:
@@ -135,12 +140,28 @@ def vjp(program, params, cotangent, method="ad", backend="jax", seed=0, **option
     return METHODS[method](program, params, cotangent, backend=backend, seed=seed, **options)
 
 
-def gradient_map(program, params, name, shape, method="adelta", backend="jax", seed=0, step=1e-3):
+def gradient_map(
+    program,
+    params,
+    name,
+    shape,
+    method="adelta",
+    backend="jax",
+    seed=0,
+    step=1e-3,
+    assignment=MAP_ASSIGNMENT,
+):
     """Per-pixel d output / d `name`: (*grid, C) arrays, plus a trailing axis for vectors.
 
     For ad/adelta it is the per-sample adjoint density of a one-hot cotangent per channel, so
-    summing the map over pixels gives the vjp with an all-ones cotangent.
+    summing the map over pixels gives the vjp with an all-ones cotangent. `assignment` (Aδ
+    only) says which pixel keeps an edge's jump: "root" the pixels the edge crosses,
+    "average" half to each sample beside it (transforms.adelta.assignment).
     """
+    if assignment not in ASSIGNMENTS:
+        raise GradientError(
+            f"assignment must be one of {', '.join(ASSIGNMENTS)}, got {assignment!r}"
+        )
     spec = next((p for p in program.params if p.name == name), None)
     if spec is None:
         known = [p.name for p in program.params]
@@ -160,7 +181,13 @@ def gradient_map(program, params, name, shape, method="adelta", backend="jax", s
     graph = compile_graph(program, method)
     wanted = graph.record.gradient.outputs_of(name)
     # the chosen densities per sample: one graph and one lowering per (program, name, grid)
-    options = CompileOptions(transform=method, fields=tuple(wanted), backend=backend, shape=shape)
+    options = CompileOptions(
+        transform=method,
+        adelta=AdeltaOptions(assignment=assignment),
+        fields=tuple(wanted),
+        backend=backend,
+        shape=shape,
+    )
     out = np.zeros((*grid_array, channels, spec.size))
     for c in range(channels):
         inputs = {k: np.zeros(grid_array, np.float32) for k in graph.inputs}

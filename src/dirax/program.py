@@ -293,11 +293,16 @@ class Program(ProgramDef):
         backend="jax",
         seed=0,
         step=1e-3,
+        assignment=gradients.MAP_ASSIGNMENT,
     ) -> np.ndarray:
         """Per-pixel d pixel / d `name`: (H, W, C), (H, W) for scalar programs, and a trailing
-        axis of the parameter's size for vector parameters. Methods: adelta, ad, fd."""
+        axis of the parameter's size for vector parameters. Methods: adelta, ad, fd.
+        `assignment` (adelta): "root" puts each edge's jump in the pixels it crosses,
+        "average" half in each sample beside it (the dissertation's rule)."""
         dims = _grid_shape(self, width, height, shape)
-        return gradients.gradient_map(self, params, name, dims, method, backend, seed, step)
+        return gradients.gradient_map(
+            self, params, name, dims, method, backend, seed, step, assignment
+        )
 
     def info(self) -> dict:
         """Sizes, parameters and which of them are Dirac (move a discontinuity)."""

@@ -10,8 +10,9 @@ dx.abs for CSG), a ray origin o and a direction d per sample. Tracing:
    the leaves) and every min/max that chose the same operand take their other operand
    (§3.1.4.3: O(n) in the number of min/max nodes);
 2. the sphere-tracing loop is unrolled at trace time: `steps` times p = o + t d,
-   t <- min(t + f(p), t_max), tracking the t of the closest approach |f|; the march hits where
-   that distance is below 4e-4 t (the dissertation's test). A NaN distance anywhere along the
+   t <- min(t + f(p), t_max), tracking the t of the closest approach |f|, then a few Newton
+   steps on f = 0 from there (`_refine`); the march hits where that distance is below
+   1e-6 t (the dissertation's test, with its 4e-4 tightened: see HIT_RATIO). A NaN distance anywhere along the
    march (it makes t NaN from there on), or a zero-length direction, makes the sample
    invalid: it renders as a miss;
 3. the body is instantiated again at the final position p = o + t d: the normal (the SDF's
@@ -40,7 +41,14 @@ from dirax.ir.regions import MarchLoop
 from dirax.transforms.ad import node_vjp
 
 GRADIENTS = ("implicit", "unrolled")
-HIT_RATIO = 4e-4  # hit where the closest distance < HIT_RATIO * t (the dissertation's code)
+# hit where the closest distance < HIT_RATIO * t. The dissertation's code uses 4e-4, which
+# widened a sphere's silhouette by ~0.08 px at 128x128; after the Newton refinement
+# (`_refine`) hits converge to rounding level, so the test can be tight: 1e-6 t moves the
+# silhouette by 1e-6 t / (world size of a pixel at t), 1e-4 px for a 1-unit-per-pixel camera
+# at t = 100, and stays well above float32 rounding of f (~1e-7 t).
+HIT_RATIO = 1e-6
+NEWTON_STEPS = 3
+NEWTON_MIN_SLOPE = 1e-6  # |df/dt| below this: a sphere step instead of Newton's
 FAR = 1e30  # "no approach yet"
 
 
@@ -235,7 +243,43 @@ def _march(trace, body: _Body, o: Vec, d: Vec, opts: MarchOptions) -> _Approach:
         t = fn.min(t + dist, fn.max(opts.t_max, t_best))
     # every step reads the traced distance, so after one (steps >= 1) all three are traced
     assert isinstance(t, Expr) and isinstance(t_best, Expr) and isinstance(closest, Expr)
-    return _Approach(t, t_best, closest)
+    return _refine(trace, body, o, d, opts, _Approach(t, t_best, closest))
+
+
+def _refine(trace, body: _Body, o: Vec, d: Vec, opts: MarchOptions, march: _Approach):
+    """NEWTON_STEPS Newton steps on f(o + t d) = 0 from the closest approach, each probe
+    tracked like a march step.
+
+    Sphere tracing creeps towards a surface it meets at a grazing angle (each step shrinks f
+    by about the factor 1 - |cos|), so near a silhouette a hitting ray can end well above the
+    surface and a missing ray can pass within any tolerance of it: a test |f| < tol then
+    widens the silhouette by tol. Newton's step t <- t - f / f' (f' = <grad f, d>) converges
+    quadratically on a hitting ray (from outside a convex surface it never passes the root;
+    past it, f < 0, it steps back), while on a missing ray every probe keeps |f| >= its
+    closest approach m > 0. So after the refinement a hit's |f| is at rounding level and a
+    tolerance of HIT_RATIO t can be tight (the silhouette moves by HIT_RATIO t, far below a
+    pixel). Probes are clamped to [t_min, t_max]; one where f' is ~0 takes a sphere step."""
+
+    def probe(t: Expr) -> tuple[Expr, Expr]:
+        p = [as_node(c, trace) for c in (o + d * t)]
+        dist, *grad = body.at([body.dist, *body.grad], p)
+        slope = fn.dot(Vec(*[Expr(g, trace) for g in grad]), d)
+        return Expr(dist, trace), slope
+
+    t, t_best, closest = march.t_best, march.t_best, march.closest
+    for step in range(NEWTON_STEPS + 1):
+        dist, slope = probe(t)
+        if step:  # the first probe is the closest approach itself
+            gap = fn.abs(dist)
+            better = gap < closest
+            t_best = fn.select(better, t, t_best)
+            closest = fn.select(better, gap, closest)
+        if step == NEWTON_STEPS:
+            break
+        steep = fn.abs(slope) > NEWTON_MIN_SLOPE
+        newton = t - dist / fn.select(steep, slope, 1.0)
+        t = fn.clamp(fn.select(steep, newton, t + dist), opts.t_min, opts.t_max)
+    return _Approach(march.t, t_best, closest)
 
 
 @dataclass(frozen=True)

@@ -46,6 +46,7 @@ from __future__ import annotations
 from dirax.ir.node import Node
 from dirax.ir.ops import Op
 from dirax.ir.regions import MarchLoop
+from dirax.transforms.adelta.assignment import other_axis, silhouette_share
 from dirax.transforms.adelta.rules import TINY, AdeltaContext, Flip
 
 TANGENT_COS = 0.1  # |<n, d>| at or below this: a tangent ray (§3.1.4.2)
@@ -199,6 +200,12 @@ def loop_seeds(
         half = ctx.const(0.5)
         hit_c = b.node(Op.GT, ctx.of(loop.hit), half)
         silhouette = ctx.xor(hit_c, b.node(Op.GT, ctx.nb(loop.hit), half))
+        # the Dirac term this half kernel keeps (w itself decides visibility, as for selects)
+        kept = (
+            ctx.mul(w, _root_factor(ctx, loop, hit_c, silhouette))
+            if ctx.assignment == "root"
+            else w
+        )
         a0_c, a1_c, slope_c = _coefficients(ctx, loop, ctx.of)
         a0_n, a1_n, slope_n = _coefficients(ctx, loop, ctx.nb)
         # which site's SDF gives the edge (the neighbour's where `there`):
@@ -220,8 +227,8 @@ def loop_seeds(
         there = b.node(Op.OR, sil_there, b.node(Op.AND, both, nearer))
         back = (ctx.axis, -ctx.offset)  # the seed for the neighbour's f, moved to it
         for f, a_c, a_n in ((loop.f0, a0_c, a0_n), (loop.f1, a1_c, a1_n)):
-            here = ctx.where(there, zero, ctx.mul(w, a_c))
-            moved = b.node(Op.NEIGHBOR, ctx.where(there, ctx.mul(w, a_n), zero), arg=back)
+            here = ctx.where(there, zero, ctx.mul(kept, a_c))
+            moved = b.node(Op.NEIGHBOR, ctx.where(there, ctx.mul(kept, a_n), zero), arg=back)
             for table, seed in ((seeds, here), (seeds_there, moved)):
                 table[f.id] = ctx.add(table[f.id], seed) if f.id in table else seed
         slope = ctx.where(there, slope_n, slope_c)
@@ -229,6 +236,19 @@ def loop_seeds(
         flip.visible.append(b.node(Op.NE, w, zero))
         ctx.flips[-1 - loop.index] = flip  # keys of comparisons are node ids >= 0
     return seeds, seeds_there
+
+
+def _root_factor(ctx: AdeltaContext, loop: MarchLoop, hit_c: Node, silhouette: Node) -> Node:
+    """Root-weighted assignment (adelta.assignment) of a silhouette's Dirac term: 2 F_c from
+    the missing ray's closest approach; 1 (the averaging) for an edge between two hits."""
+
+    def at_miss(node: Node) -> Node:
+        return ctx.where(hit_c, ctx.nb(node), ctx.of(node))
+
+    other = other_axis(ctx)
+    slope_b = at_miss(loop.fx0[other]) if other is not None else None
+    factor = silhouette_share(ctx, at_miss(loop.f0), at_miss(loop.fx0[ctx.axis]), slope_b, hit_c)
+    return ctx.where(silhouette, factor, ctx.const(1.0))
 
 
 def read_back(ctx: AdeltaContext, grads: dict) -> dict:

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from dirax.ir.node import Node
 from dirax.ir.ops import LEAF, DType, Op
 from dirax.transforms.ad import VJP_RULES
+from dirax.transforms.adelta.assignment import comparison_share
 from dirax.transforms.partials import derivatives
 from dirax.transforms.reverse import Rule, SweepContext
 
@@ -47,6 +48,7 @@ class AdeltaContext(SweepContext):
     axis: int = 0
     offset: int = 1
     product_rule: str = "symmetric"  # or "biased" (Eq. 2.12 for every product)
+    assignment: str = "average"  # or "root": which pixel keeps a jump (adelta.assignment)
     flips: dict[int, Flip] = field(default_factory=dict)
     jumps: dict[int, Node] = field(default_factory=dict)  # condition id -> sum of select jumps
     # condition id -> where a ray-marching loop's own rule counts this select's jump instead
@@ -178,11 +180,15 @@ def route_jump(ctx: AdeltaContext, cond: Node, jump: Node) -> None:
     visible = ctx.b.node(Op.AND, remaining, ctx.b.node(Op.NE, jump, ctx.const(0.0)))
     for clause, polarity in nnf_clauses(cond):
         a, b = comparison_g(ctx, clause)
-        size = ctx.absdiff(ctx.sub(ctx.nb(a), ctx.nb(b)), ctx.sub(ctx.of(a), ctx.of(b)))
+        g_now, g_nb = ctx.sub(ctx.of(a), ctx.of(b)), ctx.sub(ctx.nb(a), ctx.nb(b))
+        size = ctx.absdiff(g_nb, g_now)
         flipped = ctx.xor(ctx.of(clause), ctx.nb(clause))
         first = ctx.b.node(Op.AND, remaining, flipped)
         ok = ctx.b.node(Op.AND, first, ctx.b.node(Op.GT, size, ctx.const(TINY)))
         weight = ctx.guarded_div(jump, size, ok)
+        if ctx.assignment == "root":  # the share of the edge inside this sample's box
+            varies_across = bool((ctx.dep.axes[a.id] | ctx.dep.axes[b.id]) - {ctx.axis})
+            weight = ctx.mul(weight, comparison_share(ctx, g_now, g_nb, size, varies_across))
         ctx.contribute(clause, weight if polarity > 0 else ctx.neg(weight))
         remaining = ctx.b.node(Op.AND, remaining, ctx.b.node(Op.NOT, flipped))
         if not (ctx.disc(a) or ctx.disc(b)):  # only H of continuous g count (§2.5)

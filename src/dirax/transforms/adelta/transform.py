@@ -34,6 +34,7 @@ from dirax.ir.node import GraphBuilder, Node
 from dirax.ir.ops import Op
 from dirax.ir.verify import verify
 from dirax.transforms.ad import VJP_RULES
+from dirax.transforms.adelta.assignment import check_assignment
 from dirax.transforms.adelta.raymarch import (
     loop_dependence,
     loop_gates,
@@ -72,8 +73,12 @@ class AdeltaOptions:
     nullify: bool = True  # zero a half kernel that sees more than one discontinuity
     axes: tuple[int, ...] | None = None  # sampling axes to use (None: all of the program's)
     emit_axis_choice: bool = False  # add an output "axis_choice": the axis kept per sample
+    # "average": each edge's jump half to each of the two samples around it (§2.5); "root":
+    # to the pixels the edge crosses, by its secant root (adelta.assignment)
+    assignment: str = "average"
 
     def __post_init__(self):
+        check_assignment(self.assignment)
         if self.product_rule not in ("symmetric", "biased"):
             raise ValueError(f"product_rule is 'symmetric' or 'biased', got {self.product_rule!r}")
 
@@ -108,7 +113,14 @@ def adelta_transform(graph: Graph, options: AdeltaOptions = AdeltaOptions()) -> 
             halves = []
             for side in (-1, 1):
                 ctx = AdeltaContext(
-                    b, full, new, dep, axis=axis, offset=side, product_rule=options.product_rule
+                    b,
+                    full,
+                    new,
+                    dep,
+                    axis=axis,
+                    offset=side,
+                    product_rule=options.product_rule,
+                    assignment=options.assignment,
                 )
                 contexts.append(ctx)
                 found = _instantiate(ctx, loops, seeds, deps, cots)
