@@ -177,7 +177,9 @@ def box_reference(shape, values, name):
 def ring_reference(shape, values, name):
     cx, cy, r, stroke = (values[k] for k in ("cx", "cy", "r", "stroke"))
     ref = np.zeros(shape)
-    for radius, sign, dr, dstroke in ((r + stroke / 2, 1.0, 1.0, 0.5), (r - stroke / 2, -1.0, -1.0, 0.5)):
+    # (radius, outward sign, d radius / d r, d radius / d stroke as a normal speed)
+    circles = ((r + stroke / 2, 1.0, 1.0, 0.5), (r - stroke / 2, -1.0, -1.0, 0.5))
+    for radius, sign, dr, dstroke in circles:
         if radius <= 0:
             continue
 
@@ -304,7 +306,10 @@ def main(argv=None) -> int:
     rows = []
     for scene in scenes(args.size):
         rows.extend(measure(scene, args.backend, assignments))
-    print("| scene | param | L1 average | L1 root | 4x4-binned L1 avg / root | sum error avg / root |")
+    header = (
+        "| scene | param | L1 average | L1 root | 4x4-binned L1 avg / root | sum error avg / root |"
+    )
+    print(header)
     print("|---|---|---|---|---|---|")
     for r in rows:
         a, b = r["average"], r["root"]

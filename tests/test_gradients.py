@@ -18,14 +18,28 @@ def test_map_shapes(method):
     assert vec.shape == (32, 32, 3, 3)
 
 
-@pytest.mark.parametrize("method", ["adelta", "ad"])
-def test_map_sums_to_the_vjp_of_ones(method):
+@pytest.mark.parametrize(
+    ("method", "options"),
+    [
+        ("adelta", {"assignment": "average"}),
+        ("adelta", {"assignment": "root"}),
+        ("adelta", {}),  # the map's default (root) and the vjp's (average)
+        ("ad", {}),
+    ],
+)
+def test_map_sums_to_the_vjp_of_ones(method, options):
     ones = np.ones((32, 32, 3))
-    g = circle.vjp(PARAMS, ones, method=method, backend="numpy", dtype="float64")
+    g = circle.vjp(PARAMS, ones, method=method, backend="numpy", dtype="float64", **options)
     for name in ("cx", "r", "color"):
-        m = circle.gradient_map(PARAMS, name, 32, 32, method=method, backend="numpy")
+        m = circle.gradient_map(PARAMS, name, 32, 32, method=method, backend="numpy", **options)
         total = m.sum(axis=(0, 1, 2))
-        np.testing.assert_allclose(total, g[name], rtol=1e-5, atol=1e-4)
+        if method == "adelta" and not options:
+            # root and average differ where two neighbours keep different axes: a little of
+            # the map's total |d/d name| (2.4% for cx here, where root's sum is the closer
+            # to the exact 0 of a translation)
+            np.testing.assert_allclose(total, g[name], atol=0.03 * float(np.abs(m).sum()))
+        else:
+            np.testing.assert_allclose(total, g[name], rtol=1e-5, atol=1e-4)
 
 
 def test_spsa_averages_towards_fd():

@@ -179,11 +179,13 @@ class _Package(types.ModuleType):
 sys.modules[__name__].__class__ = _Package
 
 
-def jax_function(program, width=None, height=None, method="ad", *, shape=None, seed=0):
+def jax_function(
+    program, width=None, height=None, method="ad", *, shape=None, seed=0, assignment="average"
+):
     """A dirax program as a JAX function of a params dict, with a custom VJP (see jax_api)."""
     from dirax.jax_api import jax_function as make  # JAX loads only when asked for
 
-    return make(program, width, height, method, shape=shape, seed=seed)
+    return make(program, width, height, method, shape=shape, seed=seed, assignment=assignment)
 
 
 __version__ = "0.1.0"

@@ -44,8 +44,12 @@ def unflatten(program, sums) -> dict[str, np.ndarray]:
     return out
 
 
-def _transform_vjp(transform: str, program, params, cotangent, backend, seed, dtype=None):
-    options = CompileOptions(transform=transform, backend=backend)
+def _transform_vjp(
+    transform: str, program, params, cotangent, backend, seed, dtype=None, assignment="average"
+):
+    options = CompileOptions(
+        transform=transform, adelta=adelta_options(assignment), backend=backend
+    )
     compile_graph(program, options=options)  # transform errors before cotangent errors
     shape, inputs = cotangent_fields(program, cotangent)
     values = resolve(program.params, params, program.name)
@@ -59,9 +63,20 @@ def ad_vjp(program, params, cotangent, backend="jax", seed=0, dtype=None):
     return _transform_vjp("ad", program, params, cotangent, backend, seed, dtype)
 
 
-def adelta_vjp(program, params, cotangent, backend="jax", seed=0, dtype=None):
-    """Aδ: the gradient of the program prefiltered along its sampling axes (ch. 2)."""
-    return _transform_vjp("adelta", program, params, cotangent, backend, seed, dtype)
+def adelta_vjp(program, params, cotangent, backend="jax", seed=0, dtype=None, assignment="average"):
+    """Aδ: the gradient of the program prefiltered along its sampling axes (ch. 2).
+    `assignment` "root" gives each sample the jumps of the edges in its pixel (as
+    gradient_map does by default); the sum hardly differs from "average"'s."""
+    return _transform_vjp("adelta", program, params, cotangent, backend, seed, dtype, assignment)
+
+
+def adelta_options(assignment: str) -> AdeltaOptions:
+    """Aδ's options for `assignment`, or a GradientError that lists the choices."""
+    if assignment not in ASSIGNMENTS:
+        raise GradientError(
+            f"assignment must be one of {', '.join(ASSIGNMENTS)}, got {assignment!r}"
+        )
+    return AdeltaOptions(assignment=assignment)
 
 
 def check_step(step, what: str = "finite-difference") -> float:
@@ -158,10 +173,7 @@ def gradient_map(
     only) says which pixel keeps an edge's jump: "root" the pixels the edge crosses,
     "average" half to each sample beside it (transforms.adelta.assignment).
     """
-    if assignment not in ASSIGNMENTS:
-        raise GradientError(
-            f"assignment must be one of {', '.join(ASSIGNMENTS)}, got {assignment!r}"
-        )
+    adelta = adelta_options(assignment)
     spec = next((p for p in program.params if p.name == name), None)
     if spec is None:
         known = [p.name for p in program.params]
@@ -178,15 +190,11 @@ def gradient_map(
         return _fd_map(program, values, spec, shape, backend, seed, check_step(step))
     if method not in TRANSFORM_METHODS:
         raise GradientError(f"gradient_map supports {', '.join(TRANSFORM_METHODS)} and fd")
-    graph = compile_graph(program, method)
+    graph = compile_graph(program, options=CompileOptions(transform=method, adelta=adelta))
     wanted = graph.record.gradient.outputs_of(name)
     # the chosen densities per sample: one graph and one lowering per (program, name, grid)
     options = CompileOptions(
-        transform=method,
-        adelta=AdeltaOptions(assignment=assignment),
-        fields=tuple(wanted),
-        backend=backend,
-        shape=shape,
+        transform=method, adelta=adelta, fields=tuple(wanted), backend=backend, shape=shape
     )
     out = np.zeros((*grid_array, channels, spec.size))
     for c in range(channels):

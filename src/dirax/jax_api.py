@@ -15,13 +15,20 @@ import numpy as np
 
 from dirax.compile import CompileOptions, lower
 from dirax.errors import GradientError, ParamError, check_seed
+from dirax.gradients import adelta_options
 
 # gradient method -> transform name in compile.TRANSFORMS
 JAX_METHODS = {"ad": "ad", "adelta": "adelta"}
 
 
-def jax_function(program, width=None, height=None, method="ad", *, shape=None, seed=0):
+def jax_function(
+    program, width=None, height=None, method="ad", *, shape=None, seed=0, assignment="average"
+):
     """`f(params_dict, seed=None) -> jnp image` ((H, W) or (H, W, C)); gradients by `method`.
+
+    `assignment` (method="adelta"): "average", the dissertation's split of each edge's jump
+    between the two samples beside it, or "root", to the pixels the edge crosses
+    (transforms.adelta.assignment); the gradient of an image-wide loss hardly differs.
 
     `seed` (an int or a traced uint32) feeds the program's `dx.random()` streams; it defaults to
     the `seed` given here, so programs with random variables can redraw noise per iteration.
@@ -33,7 +40,10 @@ def jax_function(program, width=None, height=None, method="ad", *, shape=None, s
     dims = program.grid_dims(width, height, shape)
     default_seed = check_seed(seed)
     forward = lower(program, CompileOptions(shape=dims))
-    backward = lower(program, CompileOptions(transform=JAX_METHODS[method], shape=dims))
+    adelta = adelta_options(assignment)
+    backward = lower(
+        program, CompileOptions(transform=JAX_METHODS[method], adelta=adelta, shape=dims)
+    )
     full_params = params_merger(program)
     channels = program.output_size
 

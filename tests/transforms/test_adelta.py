@@ -39,7 +39,9 @@ def erf(v):  # no DSL function: erf enters programs through the smoothing transf
 
 
 def row(program, method="adelta", name="t"):
-    gmap = program.gradient_map({}, name, shape=(N,), method=method, backend="numpy")
+    gmap = program.gradient_map(
+        {}, name, shape=(N,), method=method, backend="numpy", assignment="average"
+    )
     total = program.vjp({}, np.ones(N), method=method, backend="numpy", dtype="float64")[name]
     return gmap, float(total)
 
@@ -91,11 +93,11 @@ def test_one_pixel_bar_uses_both_half_kernels():
     def bar(x, p):
         return dx.select((x >= p.a) & (x <= p.b), 1.0, 0.0)
 
-    gmap = bar.gradient_map({}, "b", shape=(N,), backend="numpy")
+    gmap = bar.gradient_map({}, "b", shape=(N,), backend="numpy", assignment="average")
     expected = np.zeros(N)
     expected[5] = expected[6] = 0.5
     np.testing.assert_allclose(gmap, expected, atol=1e-12)
-    gmap_a = bar.gradient_map({}, "a", shape=(N,), backend="numpy")
+    gmap_a = bar.gradient_map({}, "a", shape=(N,), backend="numpy", assignment="average")
     expected[:] = 0
     expected[4] = expected[5] = -0.5
     np.testing.assert_allclose(gmap_a, expected, atol=1e-12)
@@ -140,7 +142,7 @@ def test_two_discontinuities_in_one_half_kernel_are_nullified():
     def two(x, p):
         return dx.select(x >= p.a, 1.0, 0.0) + dx.select(x >= p.b, 2.0, 0.0)
 
-    gmap = two.gradient_map({}, "a", shape=(N,), backend="numpy")
+    gmap = two.gradient_map({}, "a", shape=(N,), backend="numpy", assignment="average")
     assert not gmap.any()
     off = adelta_transform(two.graph, AdeltaOptions(nullify=False))
     assert off is not None  # without nullification the same half does contribute

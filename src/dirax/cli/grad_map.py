@@ -18,6 +18,7 @@ from dirax.cli.args import (
 from dirax.cli.output import png_output_path, save_png
 from dirax.compile import CompileOptions, check_memory, memory_estimate
 from dirax.errors import DiraxError
+from dirax.gradients import ASSIGNMENTS, MAP_ASSIGNMENT
 from dirax.loader import load_program
 from dirax.shaders import default_size
 
@@ -94,6 +95,7 @@ def cmd_grad_map(args, out) -> int:
         method=args.method,
         backend=args.backend,
         step=args.step,
+        assignment=args.assignment,
     )
     gmap = _one_component(gmap, program, args)
     if program.output_size:
@@ -124,6 +126,14 @@ def add_parser(sub) -> None:
     )
     p.add_argument(
         "--method", choices=("adelta", "ad", "fd"), default="adelta", help="default: adelta"
+    )
+    p.add_argument(
+        "--assignment",
+        choices=ASSIGNMENTS,
+        default=MAP_ASSIGNMENT,
+        help=f"adelta: which pixel keeps an edge's jump: root (the pixels the edge crosses) "
+        f"or average (half to each sample beside it, the dissertation's) (default: "
+        f"{MAP_ASSIGNMENT})",
     )
     p.add_argument("--step", type=float, default=1e-3, help="FD step (default 1e-3)")
     p.add_argument("--params", metavar="FILE.json", help="JSON object of parameter values")

@@ -12,9 +12,9 @@ dx.abs for CSG), a ray origin o and a direction d per sample. Tracing:
 2. the sphere-tracing loop is unrolled at trace time: `steps` times p = o + t d,
    t <- min(t + f(p), t_max), tracking the t of the closest approach |f|, then a few Newton
    steps on f = 0 from there (`_refine`); the march hits where that distance is below
-   1e-6 t (the dissertation's test, with its 4e-4 tightened: see HIT_RATIO). A NaN distance anywhere along the
-   march (it makes t NaN from there on), or a zero-length direction, makes the sample
-   invalid: it renders as a miss;
+   1e-6 t (the dissertation's test, with its 4e-4 tightened: see HIT_RATIO). A NaN
+   distance anywhere along the march (it makes t NaN from there on), or a zero-length
+   direction, makes the sample invalid: it renders as a miss;
 3. the body is instantiated again at the final position p = o + t d: the normal (the SDF's
    gradient there), the label, and, for the gradient, f0, f1, their derivatives in t and in the
    sampling axes with t fixed, and the decision of every min/max.

@@ -17,7 +17,7 @@ Contract of a record (every field is a node of the program's builder; "at p" mea
 the final position p = o + t d with t held fixed, i.e. with `t` as a constant):
 
     t          t at the closest approach of the march (NaN/zero-direction samples: t_max)
-    hit        1.0 where the march converged (closest distance < 4e-4 t), else 0.0
+    hit        1.0 where the march converged (closest distance < 1e-6 t), else 0.0
     outputs    every loop output whose sources a loop-aware transform cuts: t, hit, the raw SDF
                gradient at p (3 nodes, the normal before normalisation) and the label, if any
     f0         the SDF at p, as the branches (min/max) decide there: sub-surface f0

@@ -55,6 +55,7 @@ class FitConfig:
     multiscale: bool = True  # False: plain full-resolution L2 throughout ("vanilla")
     time_limit: float | None = None  # stop once the loop has run this many seconds
     result_supersample: int = 4  # samples per pixel and axis of the final result picture
+    assignment: str = "average"  # Aδ: which pixel keeps an edge's jump (transforms.adelta)
 
     def validate(self) -> FitConfig:
         if self.method not in METHODS:
@@ -99,7 +100,9 @@ class Objective:
         self.loss = MultiscaleLoss(self.match.target)
         width, height = config.size
         method = config.method if config.method in ("adelta", "ad") else "ad"
-        self.render = jax_function(model, width, height, method=method)
+        self.render = jax_function(
+            model, width, height, method=method, assignment=config.assignment
+        )
         self.u_lo = jnp.asarray(self.space.lo / self.space.scale, jnp.float32)
         self.u_hi = jnp.asarray(self.space.hi / self.space.scale, jnp.float32)
         schedule = config.learning_rate
