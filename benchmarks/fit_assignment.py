@@ -49,6 +49,7 @@ def run(shader: str, assignment: str, restarts: int, iters: int, seed: int) -> d
         **marks,
         "median_final": float(np.median(best[-1])),
         "mse": float(result.mse),
+        "loop_seconds": float(np.nanmax(np.asarray(result.times, np.float64))),
         "seconds": time.perf_counter() - start,
     }
 
@@ -62,15 +63,16 @@ def main(argv=None) -> int:
     parser.add_argument("--json", help="write the rows here")
     args = parser.parse_args(argv)
     rows = []
-    print("| shader | assignment | best at 1/4 | at 1/2 | at end | median restart | seconds |")
-    print("|---|---|---|---|---|---|---|")
+    print("| shader | assignment | best at 1/4 | at 1/2 | at end | median restart | loop s | all s |")
+    print("|---|---|---|---|---|---|---|---|")
     for shader in args.shaders:
         for assignment in ("average", "root"):
             r = run(shader, assignment, args.restarts, args.iters, args.seed)
             rows.append(r)
             print(
                 f"| {shader} | {assignment} | {r['best_at_0.25']:.5f} | {r['best_at_0.5']:.5f} | "
-                f"{r['best_at_1.0']:.5f} | {r['median_final']:.5f} | {r['seconds']:.0f} |",
+                f"{r['best_at_1.0']:.5f} | {r['median_final']:.5f} | {r['loop_seconds']:.0f} | "
+                f"{r['seconds']:.0f} |",
                 flush=True,
             )
     if args.json:

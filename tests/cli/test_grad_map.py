@@ -23,3 +23,20 @@ def test_grad_map_with_ad_is_black_at_the_edges(capsys, tmp_path):
     out_png = tmp_path / "ad.png"
     run(capsys, "grad-map", "circle", "--param", "r", "--method", "ad", "-o", str(out_png))
     assert np.asarray(Image.open(out_png)).max() == 0
+
+
+def test_grad_map_root_lights_only_the_pixels_the_edge_crosses(capsys, tmp_path):
+    # a disk's rim: root puts it in the pixels the circle crosses (159 here), the averaging
+    # spreads it over the samples on both sides of each crossing (226)
+    lit = {}
+    params = tmp_path / "params.json"
+    params.write_text('{"cx": 32.3, "cy": 31.8, "r": 20.0}')
+    for assignment in ("root", "average"):
+        out_png = tmp_path / f"{assignment}.png"
+        run(
+            capsys,
+            *("grad-map", "circle", "--param", "r", "--size", "64x64", "--params", str(params)),
+            *("--assignment", assignment, "-o", str(out_png)),
+        )
+        lit[assignment] = int((np.asarray(Image.open(out_png)).sum(axis=-1) > 0).sum())
+    assert 1.3 * lit["root"] < lit["average"]

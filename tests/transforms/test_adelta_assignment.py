@@ -65,8 +65,8 @@ def test_root_puts_a_slanted_edge_in_the_pixels_it_crosses():
 
 
 def test_root_puts_a_rectangle_edge_in_the_column_that_holds_it():
-    # d/dx0: minus the length of the left edge in each pixel; corner rows aside (a corner
-    # pixel keeps one axis, so one of its two edges), the map is the exact one
+    # d/dx0: minus the length of the left edge in each pixel; corner rows aside (one sample
+    # per pixel sees a corner row's edge whole or not at all), the map is the exact one
     gmap = rect.gradient_map({}, "x0", W, H, backend="numpy", assignment="root")
     ref = np.zeros((H, W))
     rows = np.arange(H)
@@ -77,9 +77,12 @@ def test_root_puts_a_rectangle_edge_in_the_column_that_holds_it():
     assert np.all(gmap[:, [4, 6]] == 0.0)  # nothing in the columns beside the edge
     average = rect.gradient_map({}, "x0", W, H, backend="numpy", assignment="average")
     np.testing.assert_allclose(average[inner, 4:6], -0.5, atol=1e-6)  # half in column 4
-    # the same mass, away from the corners (a corner pixel keeps one of its two edges under
-    # either assignment, and root gives its neighbour none of it)
+    # the same mass away from the corners; at a corner pixel (it keeps the y axis, for the
+    # top edge) the averaging loses its half of the left edge, root keeps it: root's sum is
+    # the sampled image's, -1 per row whose centre lies inside (rows 4..15)
     assert gmap[inner].sum() == pytest.approx(average[inner].sum(), rel=1e-6)
+    assert gmap.sum() == pytest.approx(-12.0, rel=1e-6)
+    assert average.sum() == pytest.approx(-11.0, rel=1e-6)
 
 
 @dx.program(

@@ -60,6 +60,9 @@ class AdeltaContext(SweepContext):
     # a rule other than the jump's (an averaged product, a secant) read a neighbour, so this
     # half kernel differs from AD even where no condition flips
     neighbour_rule_used: bool = False
+    # root assignment: (clause, the adjoint its jump weight gave it), for the jumps of edges
+    # along an axis a sample did not keep (transform._edges_off_the_kept_axis)
+    injected: list[tuple[Node, Node]] = field(default_factory=list)
     _nb: dict[int, Node] = field(default_factory=dict)
 
     def before(self, node: Node) -> None:
@@ -189,11 +192,14 @@ def route_jump(ctx: AdeltaContext, cond: Node, jump: Node) -> None:
         if ctx.assignment == "root":  # the share of the edge inside this sample's box
             varies_across = bool((ctx.dep.axes[a.id] | ctx.dep.axes[b.id]) - {ctx.axis})
             weight = ctx.mul(weight, comparison_share(ctx, g_now, g_nb, size, varies_across))
-        ctx.contribute(clause, weight if polarity > 0 else ctx.neg(weight))
+        signed = weight if polarity > 0 else ctx.neg(weight)
+        ctx.contribute(clause, signed)
         remaining = ctx.b.node(Op.AND, remaining, ctx.b.node(Op.NOT, flipped))
         if not (ctx.disc(a) or ctx.disc(b)):  # only H of continuous g count (§2.5)
             record = ctx.flips.setdefault(clause.id, Flip(flipped, size))
             record.visible.append(visible)
+            if ctx.assignment == "root":
+                ctx.injected.append((clause, signed))
 
 
 # H(g) with g = a - b: the adjoint of g flows on as ā += ḡ, b̄ -= ḡ

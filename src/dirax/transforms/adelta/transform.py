@@ -108,7 +108,7 @@ def adelta_transform(graph: Graph, options: AdeltaOptions = AdeltaOptions()) -> 
     ad_grads = dict(grads)
     contexts: list[AdeltaContext] = []
     if dirac and axes:
-        per_axis = []
+        per_axis, per_axis_contexts = [], []
         for axis in axes:
             halves = []
             for side in (-1, 1):
@@ -127,7 +127,14 @@ def adelta_transform(graph: Graph, options: AdeltaOptions = AdeltaOptions()) -> 
                 count, smallest = ctx.summary()
                 halves.append(_Half(found, count, smallest))
             per_axis.append(_combine_halves(b, halves, dirac, options.nullify))
+            per_axis_contexts.append(list(zip(contexts[-2:], halves, strict=True)))
         chosen_grads, chosen = _choose_axis(b, per_axis, dirac, axes)
+        if options.assignment == "root" and len(axes) > 1 and not loops:
+            plain_again = SweepContext(b, full, new, dep)
+            extra = _edges_off_the_kept_axis(
+                plain_again, per_axis_contexts, axes, chosen, options.nullify
+            )
+            merge(chosen_grads, {c: g for c, g in extra.items() if c in chosen_grads}, b)
         grads.update(chosen_grads)
     else:
         chosen = b.const(float(axes[0]) if axes else 0.0)
@@ -251,6 +258,53 @@ def _combine_halves(b: GraphBuilder, halves: list[_Half], dirac, nullify: bool):
             grads[c] = b.node(Op.MUL, half, total)
     smallest = b.node(Op.MIN, halves[0].smallest, halves[1].smallest)
     return grads, smallest
+
+
+def _edges_off_the_kept_axis(plain: SweepContext, per_axis_contexts, axes, chosen, nullify):
+    """Root assignment: the Dirac terms of clauses that flipped along an axis b the sample
+    did not keep, and not along the axis it kept (a rectangle's corner: the kept axis holds
+    the other edge), as plain AD of g from the adjoint their jump gave the clause.
+
+    Under root each pixel's share of an edge is its own (adelta.assignment), so a clause
+    dropped with its axis is lost, where the averaging's neighbour would still have kept
+    half of it. A clause seen along both axes is kept once, on the chosen axis."""
+    b = plain.b
+    seen: list[dict[int, Node]] = []  # per axis: clause id -> flipped (and visible) here
+    for pairs in per_axis_contexts:
+        flags: dict[int, Node] = {}
+        for ctx, _ in pairs:
+            for key, flip in ctx.flips.items():
+                visible = flip.visible[0]
+                for v in flip.visible[1:]:
+                    visible = b.node(Op.OR, visible, v)
+                here = b.node(Op.AND, flip.flipped, visible)
+                flags[key] = b.node(Op.OR, flags[key], here) if key in flags else here
+        seen.append(flags)
+    half, zero = b.const(0.5), b.const(0.0)
+    seeds: dict[int, Node] = {}
+    for i, (axis, pairs) in enumerate(zip(axes, per_axis_contexts, strict=True)):
+        not_kept = b.node(Op.NE, chosen, b.const(float(axis)))
+        for ctx, h in pairs:
+            keep = b.node(Op.LE, h.count, b.const(1.0)) if nullify else b.const(True)
+            for clause, signed in ctx.injected:
+                on_kept = b.const(False)
+                for j, other in enumerate(axes):
+                    flag = seen[j].get(clause.id) if j != i else None
+                    if flag is not None:
+                        kept_other = b.node(Op.EQ, chosen, b.const(float(other)))
+                        on_kept = b.node(Op.OR, on_kept, b.node(Op.AND, kept_other, flag))
+                take = b.node(Op.AND, b.node(Op.AND, not_kept, b.node(Op.NOT, on_kept)), keep)
+                adj = b.node(Op.SELECT, take, b.node(Op.MUL, half, signed), zero)
+                _seed_sources(plain, seeds, ctx, clause, adj)
+    return sweep(plain, VJP_RULES, seeds) if seeds else {}
+
+
+def _seed_sources(plain: SweepContext, seeds: dict[int, Node], ctx, clause: Node, adj: Node):
+    """H(g), g = a - b: the clause's adjoint goes on to a and b (rules._greater, _less)."""
+    parts = ADELTA_RULES[clause.op](ctx, clause, adj)
+    for src, part in zip(clause.src, parts, strict=True):
+        if part is not None and plain.dep.params[src.id]:
+            seeds[src.id] = plain.add(seeds[src.id], part) if src.id in seeds else part
 
 
 def _choose_axis(b: GraphBuilder, per_axis, dirac, axes):
