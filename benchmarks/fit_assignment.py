@@ -18,6 +18,7 @@ import numpy as np
 import dirax as dx
 from dirax.shaders import get
 
+HEADER = "| shader | assignment | best at 1/4 | at 1/2 | at end | median restart | loop s | all s |"
 CASES = {
     "olympic_rings": ("examples/targets/olympic_rings.png", (96, 64)),
     "celtic_knot": ("examples/targets/celtic_knot.png", (96, 96)),
@@ -63,7 +64,7 @@ def main(argv=None) -> int:
     parser.add_argument("--json", help="write the rows here")
     args = parser.parse_args(argv)
     rows = []
-    print("| shader | assignment | best at 1/4 | at 1/2 | at end | median restart | loop s | all s |")
+    print(HEADER)
     print("|---|---|---|---|---|---|---|---|")
     for shader in args.shaders:
         for assignment in ("average", "root"):
