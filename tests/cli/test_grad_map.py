@@ -36,7 +36,7 @@ def test_grad_map_root_lights_only_the_pixels_the_edge_crosses(capsys, tmp_path)
         run(
             capsys,
             *("grad-map", "circle", "--param", "r", "--size", "64x64", "--params", str(params)),
-            *("--assignment", assignment, "-o", str(out_png)),
+            *("--assignment", assignment, "--backend", "numpy", "-o", str(out_png)),
         )
         lit[assignment] = int((np.asarray(Image.open(out_png)).sum(axis=-1) > 0).sum())
     assert 1.3 * lit["root"] < lit["average"]

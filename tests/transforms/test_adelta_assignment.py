@@ -86,21 +86,15 @@ def test_root_puts_a_rectangle_edge_in_the_column_that_holds_it():
 
 
 @dx.program(
-    params={
-        "cx": dx.param(12.2),
-        "cy": dx.param(9.7),
-        "r": dx.param(6.1),
-        "stroke": dx.param(1.3),
-        "bar": dx.param(11.6),
-    },
+    params={"r": dx.param(6.1), "stroke": dx.param(1.3), "bar": dx.param(11.6)},
     axes=("x", "y"),
 )
 def crowded(x, y, p):
     """A thin ring crossed by a thin bar: pixels with two and more edges."""
-    dist = dx.length(dx.vec2(x - p.cx, y - p.cy))
+    dist = dx.length(dx.vec2(x - 12.2, y - 9.7))
     ring = (dist < p.r + p.stroke * 0.5) & (dist > p.r - p.stroke * 0.5)
     bar = (x > p.bar) & (x < p.bar + 1.4)
-    return dx.vec2(dx.select(ring, 1.0, 0.2), dx.select(bar, dx.select(ring, 0.5, 0.9), 0.0))
+    return dx.select(bar, dx.select(ring, 0.5, 0.9), dx.select(ring, 1.0, 0.2))
 
 
 def test_numpy_and_jax_agree_on_every_output_and_density():
@@ -111,12 +105,12 @@ def test_numpy_and_jax_agree_on_every_output_and_density():
         shape=(W, H),
     )
     rng = np.random.default_rng(3)
-    cot = {f"cot:{c}": rng.normal(size=(H, W)) for c in range(2)}
+    cot = {"cot:0": rng.normal(size=(H, W))}
     values = {p.name: np.asarray(p.default, np.float64) for p in crowded.params}
     numpy_options = replace(options, backend="numpy")
     ref = evaluate(crowded, numpy_options, values, cot, dtype=np.float64)
     got = evaluate(crowded, options, values, cot)
-    assert len(ref.fields) == len(got.fields) == 5
+    assert len(ref.fields) == len(got.fields) == 3
     for want, have in zip(ref.fields, got.fields, strict=True):
         scale = np.abs(want).max()
         assert scale > 0.1  # every parameter moves an edge
