@@ -12,6 +12,7 @@ from PIL import Image
 
 from dirax.cli.main import main
 from dirax.tune import parse_budget
+from dirax.tune.gl import gl_available
 from dirax.tune.variants import TuneError
 
 PROGRAMS = Path(__file__).with_name("programs.py")
@@ -63,6 +64,7 @@ def test_smooth_writes_every_report(tuned, capsys):
         assert (out / name).is_file(), name
     front = json.loads((out / "front.json").read_text())
     assert front["program"] == "tiny" and front["front"]
+    assert front["timer"] == ("gl" if gl_available() else "jax")  # --timer auto
     times = [m["time"] for m in front["front"]]
     errors = [m["error"] for m in front["front"]]
     assert times == sorted(times) and errors == sorted(errors, reverse=True)  # a real front
@@ -100,6 +102,24 @@ def test_render_smooth_variant(tuned, tmp_path, capsys):
     a, b = (np.asarray(Image.open(p), dtype=float) for p in (png, plain))
     if best["error"] < 0.99:  # a smoothed variant renders differently from the program
         assert np.abs(a - b).mean() > 0.5
+
+
+def test_render_smooth_variant_with_constant_rho(tuned, tmp_path):
+    # a variant whose rules measure rho by sampling (the constant-rho mode): the memory check
+    # before the render must not need that measurement (it refused such variants, and a tune
+    # that stops early under load can put one at the end of the front)
+    src, out = tuned
+    data = json.loads((out / "variant_00.json").read_text())
+    binary = [entry for entry in data["nodes"] if "rho" in entry]
+    assert binary, "the tiny program has comparisons to smooth"
+    for entry in binary:
+        entry.update(rule="gaussian", rho="constant")
+    variant = tmp_path / "constant_rho.json"
+    variant.write_text(json.dumps(data))
+    png = tmp_path / "aa.png"
+    args = ["render", f"{src}:tiny", "--smooth", str(variant), "-o", str(png), "--size", "40x24"]
+    assert main(args) == 0 and png.is_file()
+    assert np.isfinite(np.asarray(Image.open(png), dtype=float)).all()
 
 
 def _bad_render(src, variant, tmp_path, capsys, spec=None):
