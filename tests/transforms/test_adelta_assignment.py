@@ -123,3 +123,11 @@ def test_unknown_assignment_is_refused():
         AdeltaOptions(assignment="nearest")
     with pytest.raises(dx.GradientError, match="assignment must be one of"):
         slanted.gradient_map({}, "t", W, H, assignment="nearest")
+
+
+def test_a_fit_with_an_unknown_assignment_is_refused():
+    from dirax.errors import FitError
+    from dirax.optimize.fit import FitConfig
+
+    with pytest.raises(FitError, match="assignment must be one of"):
+        FitConfig(size=(8, 8), assignment="nearest").validate()

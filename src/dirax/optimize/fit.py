@@ -24,6 +24,7 @@ import optax
 
 from dirax.analysis import dirac_params
 from dirax.errors import FitError, check_seed
+from dirax.gradients import ASSIGNMENTS
 from dirax.jax_api import jax_function
 from dirax.optimize.channels import match_channels
 from dirax.optimize.loss import MultiscaleLoss, stage_length, stage_weights
@@ -62,6 +63,8 @@ class FitConfig:
             raise FitError(f"--method must be one of {', '.join(METHODS)}, got {self.method!r}")
         if self.schedule not in SCHEDULES:
             raise FitError(f"the schedule must be one of {SCHEDULES}, got {self.schedule!r}")
+        if self.assignment not in ASSIGNMENTS:
+            raise FitError(f"assignment must be one of {ASSIGNMENTS}, got {self.assignment!r}")
         for name in ("iters", "restarts", "alternations", "spsa_samples", "result_supersample"):
             value = getattr(self, name)
             if not isinstance(value, (int, np.integer)) or value < 1:
