@@ -19,6 +19,11 @@ import numpy as np
 from dirax.compile import CompileOptions, compile_graph, evaluate
 from dirax.dsl.params import resolve
 from dirax.errors import GradientError, check_seed
+from dirax.transforms.adelta import AdeltaOptions
+from dirax.transforms.adelta.assignment import ASSIGNMENTS
+
+# which pixel keeps an edge's jump in a gradient map (RESULTS.md "Sharp gradient maps")
+MAP_ASSIGNMENT = "root"
 
 
 def cotangent_fields(program, cotangent) -> tuple[tuple[int, ...], dict[str, np.ndarray]]:
@@ -39,8 +44,12 @@ def unflatten(program, sums) -> dict[str, np.ndarray]:
     return out
 
 
-def _transform_vjp(transform: str, program, params, cotangent, backend, seed, dtype=None):
-    options = CompileOptions(transform=transform, backend=backend)
+def _transform_vjp(
+    transform: str, program, params, cotangent, backend, seed, dtype=None, assignment="average"
+):
+    options = CompileOptions(
+        transform=transform, adelta=adelta_options(assignment), backend=backend
+    )
     compile_graph(program, options=options)  # transform errors before cotangent errors
     shape, inputs = cotangent_fields(program, cotangent)
     values = resolve(program.params, params, program.name)
@@ -54,9 +63,20 @@ def ad_vjp(program, params, cotangent, backend="jax", seed=0, dtype=None):
     return _transform_vjp("ad", program, params, cotangent, backend, seed, dtype)
 
 
-def adelta_vjp(program, params, cotangent, backend="jax", seed=0, dtype=None):
-    """Aδ: the gradient of the program prefiltered along its sampling axes (ch. 2)."""
-    return _transform_vjp("adelta", program, params, cotangent, backend, seed, dtype)
+def adelta_vjp(program, params, cotangent, backend="jax", seed=0, dtype=None, assignment="average"):
+    """Aδ: the gradient of the program prefiltered along its sampling axes (ch. 2).
+    `assignment` "root" gives each sample the jumps of the edges in its pixel (as
+    gradient_map does by default); the sum hardly differs from "average"'s."""
+    return _transform_vjp("adelta", program, params, cotangent, backend, seed, dtype, assignment)
+
+
+def adelta_options(assignment: str) -> AdeltaOptions:
+    """Aδ's options for `assignment`, or a GradientError that lists the choices."""
+    if assignment not in ASSIGNMENTS:
+        raise GradientError(
+            f"assignment must be one of {', '.join(ASSIGNMENTS)}, got {assignment!r}"
+        )
+    return AdeltaOptions(assignment=assignment)
 
 
 def check_step(step, what: str = "finite-difference") -> float:
@@ -135,12 +155,25 @@ def vjp(program, params, cotangent, method="ad", backend="jax", seed=0, **option
     return METHODS[method](program, params, cotangent, backend=backend, seed=seed, **options)
 
 
-def gradient_map(program, params, name, shape, method="adelta", backend="jax", seed=0, step=1e-3):
+def gradient_map(
+    program,
+    params,
+    name,
+    shape,
+    method="adelta",
+    backend="jax",
+    seed=0,
+    step=1e-3,
+    assignment=MAP_ASSIGNMENT,
+):
     """Per-pixel d output / d `name`: (*grid, C) arrays, plus a trailing axis for vectors.
 
     For ad/adelta it is the per-sample adjoint density of a one-hot cotangent per channel, so
-    summing the map over pixels gives the vjp with an all-ones cotangent.
+    summing the map over pixels gives the vjp with an all-ones cotangent. `assignment` (Aδ
+    only) says which pixel keeps an edge's jump: "root" the pixels the edge crosses,
+    "average" half to each sample beside it (transforms.adelta.assignment).
     """
+    adelta = adelta_options(assignment)
     spec = next((p for p in program.params if p.name == name), None)
     if spec is None:
         known = [p.name for p in program.params]
@@ -157,10 +190,12 @@ def gradient_map(program, params, name, shape, method="adelta", backend="jax", s
         return _fd_map(program, values, spec, shape, backend, seed, check_step(step))
     if method not in TRANSFORM_METHODS:
         raise GradientError(f"gradient_map supports {', '.join(TRANSFORM_METHODS)} and fd")
-    graph = compile_graph(program, method)
+    graph = compile_graph(program, options=CompileOptions(transform=method, adelta=adelta))
     wanted = graph.record.gradient.outputs_of(name)
     # the chosen densities per sample: one graph and one lowering per (program, name, grid)
-    options = CompileOptions(transform=method, fields=tuple(wanted), backend=backend, shape=shape)
+    options = CompileOptions(
+        transform=method, adelta=adelta, fields=tuple(wanted), backend=backend, shape=shape
+    )
     out = np.zeros((*grid_array, channels, spec.size))
     for c in range(channels):
         inputs = {k: np.zeros(grid_array, np.float32) for k in graph.inputs}

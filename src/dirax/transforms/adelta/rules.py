@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from dirax.ir.node import Node
 from dirax.ir.ops import LEAF, DType, Op
 from dirax.transforms.ad import VJP_RULES
+from dirax.transforms.adelta.assignment import comparison_share
 from dirax.transforms.partials import derivatives
 from dirax.transforms.reverse import Rule, SweepContext
 
@@ -47,6 +48,7 @@ class AdeltaContext(SweepContext):
     axis: int = 0
     offset: int = 1
     product_rule: str = "symmetric"  # or "biased" (Eq. 2.12 for every product)
+    assignment: str = "average"  # or "root": which pixel keeps a jump (adelta.assignment)
     flips: dict[int, Flip] = field(default_factory=dict)
     jumps: dict[int, Node] = field(default_factory=dict)  # condition id -> sum of select jumps
     # condition id -> where a ray-marching loop's own rule counts this select's jump instead
@@ -58,6 +60,9 @@ class AdeltaContext(SweepContext):
     # a rule other than the jump's (an averaged product, a secant) read a neighbour, so this
     # half kernel differs from AD even where no condition flips
     neighbour_rule_used: bool = False
+    # root assignment: (clause, the adjoint its jump weight gave it), for the jumps of edges
+    # along an axis a sample did not keep (transform._edges_off_the_kept_axis)
+    injected: list[tuple[Node, Node]] = field(default_factory=list)
     _nb: dict[int, Node] = field(default_factory=dict)
 
     def before(self, node: Node) -> None:
@@ -178,16 +183,23 @@ def route_jump(ctx: AdeltaContext, cond: Node, jump: Node) -> None:
     visible = ctx.b.node(Op.AND, remaining, ctx.b.node(Op.NE, jump, ctx.const(0.0)))
     for clause, polarity in nnf_clauses(cond):
         a, b = comparison_g(ctx, clause)
-        size = ctx.absdiff(ctx.sub(ctx.nb(a), ctx.nb(b)), ctx.sub(ctx.of(a), ctx.of(b)))
+        g_now, g_nb = ctx.sub(ctx.of(a), ctx.of(b)), ctx.sub(ctx.nb(a), ctx.nb(b))
+        size = ctx.absdiff(g_nb, g_now)
         flipped = ctx.xor(ctx.of(clause), ctx.nb(clause))
         first = ctx.b.node(Op.AND, remaining, flipped)
         ok = ctx.b.node(Op.AND, first, ctx.b.node(Op.GT, size, ctx.const(TINY)))
         weight = ctx.guarded_div(jump, size, ok)
-        ctx.contribute(clause, weight if polarity > 0 else ctx.neg(weight))
+        if ctx.assignment == "root":  # the share of the edge inside this sample's box
+            varies_across = bool((ctx.dep.axes[a.id] | ctx.dep.axes[b.id]) - {ctx.axis})
+            weight = ctx.mul(weight, comparison_share(ctx, g_now, g_nb, size, varies_across))
+        signed = weight if polarity > 0 else ctx.neg(weight)
+        ctx.contribute(clause, signed)
         remaining = ctx.b.node(Op.AND, remaining, ctx.b.node(Op.NOT, flipped))
         if not (ctx.disc(a) or ctx.disc(b)):  # only H of continuous g count (§2.5)
             record = ctx.flips.setdefault(clause.id, Flip(flipped, size))
             record.visible.append(visible)
+            if ctx.assignment == "root":
+                ctx.injected.append((clause, signed))
 
 
 # H(g) with g = a - b: the adjoint of g flows on as ā += ḡ, b̄ -= ḡ
