@@ -56,8 +56,13 @@ def cmd_denoise(args, out) -> int:
     # write access; with --force the old run goes only once this one writes its first file
     with rundir.claim(folder, "learn", force=args.force, resume=bool(args.resume)):
         summary = learn_denoise(program, folder, config, _progress(args.steps, 0))
-    for name in ("input", "rgb", "rgbx", "trace"):
-        entry = summary[name]
+    for name in ("input", "rgb", "rgbx", "trace", "oidn", "oidn_aux"):
+        entry = summary.get(name)
+        if entry is None:  # oidn_aux: the program declares no albedo and normal
+            continue
+        if "psnr" not in entry:  # OIDN without pyoidn: its note
+            print(f"{name:6s} {entry['note']}", file=out)
+            continue
         extra = f" ({entry['weights']} weights, K={entry['k']})" if "weights" in entry else ""
         same = " = rgb (no auxiliary features)" if entry.get("same_as") else ""
         scored = f"PSNR {entry['psnr']:.2f} dB  SSIM {entry['ssim']:.4f}"

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from dirax.errors import LearnError
-from dirax.learn import checkpoint, report
+from dirax.learn import checkpoint, oidn, report
 from dirax.learn.data import Split, TileSource
 from dirax.learn.layout import FeatureLayout, program_layout, trace_layout
 from dirax.learn.metrics import LPIPS_UNAVAILABLE, scores
@@ -98,7 +98,7 @@ def _fit_whitening(session: Session) -> None:
 
     split = session.splits["train"]
     raw, _ = session.source.feature_tiles(split.cameras[:WHITENING_TILES], session.source.rng(99))
-    whitening = fit_whitening([raw], session.layout.fingerprint())
+    whitening = fit_whitening([session.layout.features(raw)], session.layout.fingerprint())
     rundir.atomic_write(session.out / WHITENING_FILE, whitening.save)
     session.layout.whitening = whitening
 
@@ -244,6 +244,8 @@ def evaluate(session: Session) -> tuple[dict, dict[str, np.ndarray]]:
     if "rgbx" not in session.runs:
         summary["rgbx"] = {**summary["rgb"], "same_as": "rgb", "aux": []}
         panels["rgbx"] = panels["rgb"]
+    # the pretrained production denoiser on the same inputs (RGB; RGB + albedo + normal)
+    summary.update(oidn.entries(session.layout, raw, test.reference, MARGIN))
     return summary, panels
 
 

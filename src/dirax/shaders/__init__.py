@@ -15,6 +15,7 @@ from dirax.program import Program
 from dirax.scenes import SHADER_NAMES, scene
 from dirax.shaders.celtic_knot import celtic_knot
 from dirax.shaders.circle import circle
+from dirax.shaders.gear import gear
 from dirax.shaders.mandelbrot import mandelbrot
 from dirax.shaders.olympic_rings import olympic_rings
 from dirax.shaders.olympic_rings_5 import olympic_rings_5
@@ -24,6 +25,7 @@ from dirax.shaders.rope import rope
 from dirax.shaders.siggraph_logo import siggraph_logo
 from dirax.shaders.tf_raycast import tf_raycast
 from dirax.shaders.tf_raymarch import tf_raymarch
+from dirax.shaders.trippy_heart import trippy_heart
 
 BUILTINS: dict[str, Program] = {
     "circle": circle,
@@ -37,6 +39,8 @@ BUILTINS: dict[str, Program] = {
     "siggraph_logo": siggraph_logo,
     "rope": rope,
     "mandelbrot": mandelbrot,
+    "trippy_heart": trippy_heart,
+    "gear": gear,
     **{name: scene(name) for name in SHADER_NAMES},
 }
 
@@ -61,6 +65,7 @@ __all__ = [
     "celtic_knot",
     "circle",
     "default_size",
+    "gear",
     "get",
     "mandelbrot",
     "olympic_rings",
@@ -71,4 +76,5 @@ __all__ = [
     "siggraph_logo",
     "tf_raycast",
     "tf_raymarch",
+    "trippy_heart",
 ]
