@@ -51,12 +51,22 @@ class DenoiseConfig:
     test_tiles: int = 4
     eval_every: int = 50
     learning_rate: float = LEARNING_RATE
+    width: int = WIDTH  # the trunk's channels; the spec allows 24 "to save time" (§12 B1)
     features: str = "trace"  # or "program": the program's own colour only (a check)
     target: int | None = 200
     resume: bool = False
 
     def check(self) -> None:
-        for name in ("steps", "size", "batch", "spp", "train_tiles", "val_tiles", "test_tiles"):
+        for name in (
+            "steps",
+            "size",
+            "batch",
+            "spp",
+            "train_tiles",
+            "val_tiles",
+            "test_tiles",
+            "width",
+        ):
             if getattr(self, name) < 1:
                 flag = "--" + name.replace("_", "-")
                 raise LearnError(f"{flag} must be at least 1, got {getattr(self, name)}")
@@ -103,13 +113,13 @@ def _fit_whitening(session: Session) -> None:
     session.layout.whitening = whitening
 
 
-def _widths(layout: FeatureLayout) -> dict[str, tuple[int, int]]:
-    """(inputs, K) per model: K = 48 for the trace model, baselines matched to it."""
+def _widths(layout: FeatureLayout, width: int = WIDTH) -> dict[str, tuple[int, int]]:
+    """(inputs, K) per model: K = width (48) for the trace model, baselines matched to it."""
     n_trace = layout.inputs("trace")
-    out = {"trace": (n_trace, WIDTH)}
+    out = {"trace": (n_trace, width)}
     for name in ("rgb", "rgbx"):
         n = layout.inputs(name)
-        out[name] = (n, matched_width(n_trace, n))
+        out[name] = (n, matched_width(n_trace, n, width))
     return out
 
 
@@ -122,9 +132,11 @@ def start(program, out: Path, config: DenoiseConfig) -> Session:
     expected = _expected(program, layout, config)
     loaded = checkpoint.load(out, expected) if config.resume else None  # refused before work
     source = TileSource(program, layout, config.size, config.spp, config.seed)
-    widths = _widths(layout)
+    widths = _widths(layout, config.width)
     names = ["trace", "rgb"] + (["rgbx"] if layout.aux else [])
-    runs = {n: new_run(n, *widths[n], config.seed, config.learning_rate) for n in names}
+    runs = {
+        n: new_run(n, *widths[n], config.seed, config.learning_rate, config.width) for n in names
+    }
     session = Session(program, layout, source, {}, runs, config, out)
     counts = {"train": config.train_tiles, "val": config.val_tiles, "test": config.test_tiles}
     session.splits = {k: source.split(n, i) for i, (k, n) in enumerate(counts.items())}
@@ -142,7 +154,7 @@ def _expected(program, layout: FeatureLayout, config: DenoiseConfig) -> dict:
         "features": layout.kind,
         "layout_fingerprint": layout.fingerprint(),
         "size": config.size,
-        "widths": {n: list(r_k) for n, r_k in _widths(layout).items()},
+        "widths": {n: list(r_k) for n, r_k in _widths(layout, config.width).items()},
     }
 
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dirax.learn.network import build_network, load_state_arrays, state_arrays
+from dirax.learn.network import WIDTH, build_network, load_state_arrays, state_arrays
 
 LEARNING_RATE = 1e-3  # "Adam 1e-4 or a bit higher for short runs" (spec §12 B1)
 
@@ -38,11 +38,13 @@ class ModelRun:
             self.best_psnr, self.best_step, self.best = value, step, state_arrays(self.model)
 
 
-def new_run(name: str, n_in: int, k: int, seed: int, learning_rate=LEARNING_RATE) -> ModelRun:
+def new_run(
+    name: str, n_in: int, k: int, seed: int, learning_rate=LEARNING_RATE, width: int = WIDTH
+) -> ModelRun:
     import optax
     from flax import nnx
 
-    model = build_network(n_in, k, seed)
+    model = build_network(n_in, k, seed, width)
     optimizer = nnx.Optimizer(model, optax.adam(learning_rate), wrt=nnx.Param)
     return ModelRun(name, n_in, k, model, optimizer)
 
