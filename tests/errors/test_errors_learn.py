@@ -88,7 +88,7 @@ def test_a_file_that_is_not_a_checkpoint(tmp_path, capsys):
     assert "is not a dirax learn checkpoint" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("flag", ["--steps", "--spp", "--train-tiles", "--batch"])
+@pytest.mark.parametrize("flag", ["--steps", "--spp", "--train-tiles", "--batch", "--width"])
 def test_counts_below_one(tmp_path, capsys, flag):
     assert _denoise("mandelbrot", tmp_path / "run", flag, "0") == 2
     assert f"{flag} must be at least 1" in capsys.readouterr().err

@@ -47,6 +47,7 @@ def cmd_denoise(args, out) -> int:
         val_tiles=args.val_tiles,
         test_tiles=args.test_tiles,
         eval_every=args.eval_every or max(1, args.steps // 20),
+        width=args.width,
         features=args.features,
         target=args.target,
         resume=args.resume,
@@ -104,6 +105,9 @@ def add_parser(sub) -> None:
     d.add_argument("--val-tiles", type=int, default=8, help="validation tiles (default 8)")
     d.add_argument("--test-tiles", type=int, default=4, help="test tiles (default 4)")
     d.add_argument("--eval-every", type=int, help="steps between validations (default steps/20)")
+    d.add_argument(
+        "--width", type=int, default=48, help="network channels (default 48; 24 is faster)"
+    )
     d.add_argument(
         "--target", type=int, default=200, help="trace channels after subsampling (default 200)"
     )

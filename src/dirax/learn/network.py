@@ -41,9 +41,9 @@ def _nnx():
 
 def identity_init(key, shape, dtype=np.float32):
     """ "Identity" initialisation (spec §3.1 [C]): a conv kernel (kh, kw, in, out) that copies
-    input channel i to output channel i through its centre tap, zero elsewhere; with layer 1
-    given the same, the first 3 input channels (the colour, which every layout puts first)
-    reach the first 3 features unchanged at the start of training."""
+    input channel i to output channel i through its centre tap, zero elsewhere. Layer 1 gets
+    `colour_copy_init` instead, so the first 3 input channels (the colour, which every
+    layout puts first) reach the first 3 features unchanged at the start of training."""
     import jax.numpy as jnp
 
     kh, kw, c_in, c_out = shape
