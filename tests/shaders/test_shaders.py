@@ -51,6 +51,8 @@ def test_registry_names_every_builtin():
         "siggraph_logo",
         "rope",
         "mandelbrot",  # ch. 6 (dirax learn denoise)
+        "trippy_heart",
+        "gear",
         *SHADER_NAMES,  # the ch. 5 benchmark's base shaders (dirax.scenes)
     }
     for name, program in BUILTINS.items():
