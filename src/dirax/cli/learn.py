@@ -47,6 +47,7 @@ def cmd_denoise(args, out) -> int:
         val_tiles=args.val_tiles,
         test_tiles=args.test_tiles,
         eval_every=args.eval_every or max(1, args.steps // 20),
+        width=args.width,
         features=args.features,
         target=args.target,
         resume=args.resume,
@@ -56,8 +57,13 @@ def cmd_denoise(args, out) -> int:
     # write access; with --force the old run goes only once this one writes its first file
     with rundir.claim(folder, "learn", force=args.force, resume=bool(args.resume)):
         summary = learn_denoise(program, folder, config, _progress(args.steps, 0))
-    for name in ("input", "rgb", "rgbx", "trace"):
-        entry = summary[name]
+    for name in ("input", "rgb", "rgbx", "trace", "oidn", "oidn_aux"):
+        entry = summary.get(name)
+        if entry is None:  # oidn_aux: the program declares no albedo and normal
+            continue
+        if "psnr" not in entry:  # OIDN without pyoidn: its note
+            print(f"{name:6s} {entry['note']}", file=out)
+            continue
         extra = f" ({entry['weights']} weights, K={entry['k']})" if "weights" in entry else ""
         same = " = rgb (no auxiliary features)" if entry.get("same_as") else ""
         scored = f"PSNR {entry['psnr']:.2f} dB  SSIM {entry['ssim']:.4f}"
@@ -99,6 +105,9 @@ def add_parser(sub) -> None:
     d.add_argument("--val-tiles", type=int, default=8, help="validation tiles (default 8)")
     d.add_argument("--test-tiles", type=int, default=4, help="test tiles (default 4)")
     d.add_argument("--eval-every", type=int, help="steps between validations (default steps/20)")
+    d.add_argument(
+        "--width", type=int, default=48, help="network channels (default 48; 24 is faster)"
+    )
     d.add_argument(
         "--target", type=int, default=200, help="trace channels after subsampling (default 200)"
     )
