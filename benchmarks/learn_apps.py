@@ -104,18 +104,16 @@ def post(args) -> dict:
 def _subset_models(task: shared.Task, theta, divisors) -> dict[str, shared.ModelSpec]:
     """Full trace, RGB matched to it, and each rule's subset at 𝒯/d for each divisor d."""
     layout = task.layout
-    count = layout.channels
+    count = layout.feature_channels
     n_full = layout.inputs("trace")
     models = {
-        "trace": shared.ModelSpec(tuple(range(count)), True, WIDTH),
-        "rgb": shared.ModelSpec(layout.rgb, False, matched_width(n_full, layout.inputs("rgb"))),
+        "trace": shared.ModelSpec(tuple(range(count)), WIDTH),
+        "rgb": shared.ModelSpec(layout.rgb, matched_width(n_full, layout.inputs("rgb"))),
     }
     for d in divisors:
         budget = len(subset(theta[:count], "uniform", max(3, round(count / d))))
         for rule in RULES:
-            models[f"{rule}_{d}"] = shared.ModelSpec(
-                subset(theta[:count], rule, budget), True, WIDTH
-            )
+            models[f"{rule}_{d}"] = shared.ModelSpec(subset(theta[:count], rule, budget), WIDTH)
     return models
 
 

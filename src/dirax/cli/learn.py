@@ -45,14 +45,20 @@ def _loop_settings(args) -> dict:
         "val_tiles": args.val_tiles,
         "test_tiles": args.test_tiles,
         "eval_every": args.eval_every or max(1, args.steps // 20),
+        "width": args.width,
         "target": args.target,
         "resume": args.resume,
     }
 
 
 def _print_summary(summary: dict, folder: Path, out) -> None:
-    for name in ("input", "rgb", "rgbx", "trace"):
-        entry = summary[name]
+    for name in ("input", "rgb", "rgbx", "trace", "oidn", "oidn_aux"):
+        entry = summary.get(name)
+        if entry is None:  # oidn (denoise only); oidn_aux: no albedo and normal declared
+            continue
+        if "psnr" not in entry:  # OIDN without pyoidn: its note
+            print(f"{name:6s} {entry['note']}", file=out)
+            continue
         extra = f" ({entry['weights']} weights, K={entry['k']})" if "weights" in entry else ""
         same = " = rgb (no auxiliary features)" if entry.get("same_as") else ""
         scored = f"PSNR {entry['psnr']:.2f} dB  SSIM {entry['ssim']:.4f}"
@@ -150,6 +156,9 @@ def _image_app(apps, name: str, help: str, description: str, run):
     d.add_argument("--test-tiles", type=int, default=4, help="test tiles (default 4)")
     d.add_argument("--eval-every", type=int, help="steps between validations (default steps/20)")
     d.add_argument(
+        "--width", type=int, default=48, help="network channels (default 48; 24 is faster)"
+    )
+    d.add_argument(
         "--target", type=int, default=200, help="trace channels after subsampling (default 200)"
     )
     d.set_defaults(run=run)
@@ -190,6 +199,7 @@ def add_parser(sub) -> None:
     )
     _simplify_and_postprocess(apps)
     _analyze(apps)
+    __import__("dirax.cli.learn_boids", fromlist=["add_parser"]).add_parser(apps)  # learn boids
 
 
 def _simplify_and_postprocess(apps) -> None:

@@ -17,8 +17,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from dirax.errors import LearnError
+from dirax.learn import oidn
 from dirax.learn import task as shared
 from dirax.learn.layout import FeatureLayout
+from dirax.learn.network import MARGIN
 from dirax.learn.task import TaskConfig
 
 WHITENING_FILE = shared.WHITENING_FILE
@@ -60,7 +62,10 @@ def learn_denoise(program, out, config: DenoiseConfig, progress=None) -> dict:
     config.check()
     session = shared.start(make_task(program, config, out), out, config)
     shared.train(session, progress)
-    summary, panels = shared.evaluate(session)
+    # the pretrained production denoiser on the same inputs (RGB; RGB + albedo + normal)
+    summary, panels = shared.evaluate(
+        session, lambda raw, reference: oidn.entries(session.layout, raw, reference, MARGIN)
+    )
     # the summary's entries, one per model and "input"; "run" says what was learnt
     summary["run"] = shared.run_entry(session)
     shared.write_report(session, summary, panels)

@@ -33,7 +33,6 @@ from dirax.learn.data import Split, TileSource
 from dirax.learn.layout import (
     OFFSET_CHANNELS,
     FeatureLayout,
-    IdentityWhitening,
     program_layout,
     trace_layout,
 )
@@ -69,11 +68,13 @@ class TaskConfig:
     test_tiles: int = 4
     eval_every: int = 50
     learning_rate: float = LEARNING_RATE
+    width: int = WIDTH  # the trunk's channels; the spec allows 24 "to save time" (§12 B1)
     target: int | None = 200
     resume: bool = False
 
     def check(self) -> None:
-        for name in ("steps", "size", "batch", "spp", "train_tiles", "val_tiles", "test_tiles"):
+        counts = ("steps", "size", "batch", "spp", "train_tiles", "val_tiles", "test_tiles")
+        for name in (*counts, "width"):
             if getattr(self, name) < 1:
                 flag = "--" + name.replace("_", "-")
                 raise LearnError(f"{flag} must be at least 1, got {getattr(self, name)}")
@@ -83,11 +84,10 @@ class TaskConfig:
 
 @dataclass(frozen=True)
 class ModelSpec:
-    """One model: the feature channels it reads, whether they go through the trace's
-    whitening (else colour's [0, 1] -> [-1, 1]), and its first-layer width K."""
+    """One model: the feature channels it reads (model-ready: `FeatureLayout.whitened`) and
+    its first-layer width K."""
 
     channels: tuple[int, ...]
-    whitened: bool
     k: int
 
 
@@ -113,35 +113,34 @@ def input_layout(program, features: str, target: int | None):
     return trace_layout(program, target)
 
 
-def _default_widths(layout: FeatureLayout) -> dict[str, tuple[int, int]]:
-    """(inputs, K) of the trace model (K = 48) and of each baseline, K matched to it."""
+def _default_widths(layout: FeatureLayout, width: int) -> dict[str, tuple[int, int]]:
+    """(inputs, K) of the trace model (K = width) and of each baseline, K matched to it."""
     n_trace = layout.inputs("trace")
-    out = {"trace": (n_trace, WIDTH)}
+    out = {"trace": (n_trace, width)}
     for name in ("rgb", "rgbx"):
         n = layout.inputs(name)
-        out[name] = (n, matched_width(n_trace, n))
+        out[name] = (n, matched_width(n_trace, n, width))
     return out
 
 
-def default_models(layout: FeatureLayout) -> dict[str, ModelSpec]:
-    """The trace model on every channel and the RGB (and RGBx, where the layout has
+def default_models(layout: FeatureLayout, width: int) -> dict[str, ModelSpec]:
+    """The trace model on every trace channel and the RGB (and RGBx, where the layout has
     auxiliary features) baselines."""
     names = ["trace", "rgb"] + (["rgbx"] if layout.aux else [])
-    k = _default_widths(layout)
-    whitened = {"trace": layout.kind == "trace", "rgb": False, "rgbx": False}
-    return {n: ModelSpec(layout.model_channels(n), whitened[n], k[n][1]) for n in names}
+    k = _default_widths(layout, width)
+    return {n: ModelSpec(layout.model_channels(n), k[n][1]) for n in names}
 
 
-def models_of(task: Task) -> dict[str, ModelSpec]:
-    return task.models or default_models(task.layout)
+def models_of(task: Task, width: int) -> dict[str, ModelSpec]:
+    return task.models or default_models(task.layout, width)
 
 
-def widths(task: Task) -> dict[str, list[int]]:
+def widths(task: Task, width: int) -> dict[str, list[int]]:
     """[inputs, K] per model, as a checkpoint records them (the default models' RGBx entry
     is there even when RGBx is RGB and not trained)."""
     if task.models:
         return {n: [len(m.channels) + OFFSET_CHANNELS, m.k] for n, m in task.models.items()}
-    return {n: list(r_k) for n, r_k in _default_widths(task.layout).items()}
+    return {n: list(r_k) for n, r_k in _default_widths(task.layout, width).items()}
 
 
 class TaskSource(TileSource):
@@ -188,7 +187,7 @@ def _fit_whitening(session: Session) -> None:
 
     split = session.splits["train"]
     raw, _ = session.source.feature_tiles(split.cameras[:WHITENING_TILES], session.source.rng(99))
-    whitening = fit_whitening([raw], session.layout.fingerprint())
+    whitening = fit_whitening([session.layout.features(raw)], session.layout.fingerprint())
     rundir.atomic_write(session.out / WHITENING_FILE, whitening.save)
     session.layout.whitening = whitening
 
@@ -203,7 +202,7 @@ def expected(task: Task, config) -> dict:
         "features": task.layout.kind,
         "layout_fingerprint": task.layout.fingerprint(),
         "size": config.size,
-        "widths": widths(task),
+        "widths": widths(task, config.width),
     }
 
 
@@ -217,10 +216,11 @@ def start(task: Task, out: Path, config) -> Session:
     if loaded is not None and task.traced is not None and whitening.is_file():
         task.layout.whitening = task.traced.load_whitening(whitening)
     source = TaskSource(task, config.size, config.spp, config.seed)
-    n_in = {name: len(m.channels) + OFFSET_CHANNELS for name, m in models_of(task).items()}
+    models = models_of(task, config.width)
+    n_in = {name: len(m.channels) + OFFSET_CHANNELS for name, m in models.items()}
     runs = {
-        name: new_run(name, n_in[name], m.k, config.seed, config.learning_rate)
-        for name, m in models_of(task).items()
+        name: new_run(name, n_in[name], m.k, config.seed, config.learning_rate, config.width)
+        for name, m in models.items()
     }
     session = Session(task, source, {}, runs, config, out)
     counts = {"train": config.train_tiles, "val": config.val_tiles, "test": config.test_tiles}
@@ -272,14 +272,10 @@ def save(session: Session) -> None:
 
 
 def model_input(session: Session, name: str, raw, jitter) -> np.ndarray:
-    """(B, H, W, n) input of model `name`: its channels (whitened, or colour mapped to
-    [-1, 1]) and the two sub-pixel offsets."""
-    spec = models_of(session.task)[name]
-    layout = session.layout
-    if spec.whitened:
-        picked = layout.whitening.apply(raw)[..., list(spec.channels)]
-    else:
-        picked = IdentityWhitening().apply(raw[..., list(spec.channels)])
+    """(B, H, W, n) input of model `name`: its channels, model-ready (the trace whitened,
+    colour and auxiliary features mapped to [-1, 1]), and the two sub-pixel offsets."""
+    spec = models_of(session.task, session.config.width)[name]
+    picked = session.layout.whitened(raw)[..., list(spec.channels)]
     return np.concatenate([picked, jitter.astype(np.float32)], axis=-1)
 
 
@@ -322,8 +318,9 @@ def best_models(session: Session) -> None:
             load_state_arrays(run.model, run.best)
 
 
-def evaluate(session: Session) -> tuple[dict, dict[str, np.ndarray]]:
-    """Best-validation models on the test tiles: the summary and tile 0 of each panel."""
+def evaluate(session: Session, extra=None) -> tuple[dict, dict[str, np.ndarray]]:
+    """Best-validation models on the test tiles: the summary and tile 0 of each panel;
+    `extra(raw, reference)` adds entries of its own (denoise: the OIDN peer)."""
     test = session.splits["test"]
     raw, jitter = session.source.fixed_inputs(test, 1)
     noisy = session.layout.colour(raw)[:, MARGIN:-MARGIN, MARGIN:-MARGIN]  # the output tile
@@ -343,6 +340,8 @@ def evaluate(session: Session) -> tuple[dict, dict[str, np.ndarray]]:
     if "rgbx" not in session.runs:
         summary["rgbx"] = {**summary["rgb"], "same_as": "rgb", "aux": []}
         panels["rgbx"] = panels["rgb"]
+    if extra is not None:
+        summary.update(extra(raw, test.reference))
     return summary, panels
 
 
