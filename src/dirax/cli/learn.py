@@ -172,9 +172,10 @@ FILES = (
 )
 
 
-def add_parser(sub) -> None:
+def add_parser(sub, applications=()) -> None:
     """Register `dirax learn` (denoise, simplify, postprocess, analyze) on an argparse
-    subparsers object."""
+    subparsers object; `applications`: the `add_parser` of each application kept in a module
+    of its own (`learn_boids`), which `cli.main` passes in so command modules stay apart."""
     p = sub.add_parser(
         "learn",
         help="learn from a program's trace: denoising, simplified shaders, post-processing",
@@ -199,7 +200,8 @@ def add_parser(sub) -> None:
     )
     _simplify_and_postprocess(apps)
     _analyze(apps)
-    __import__("dirax.cli.learn_boids", fromlist=["add_parser"]).add_parser(apps)  # learn boids
+    for register in applications:
+        register(apps)
 
 
 def _simplify_and_postprocess(apps) -> None:

@@ -35,6 +35,7 @@ from dirax.cli import (
     grad_map,
     info,
     learn,
+    learn_boids,
     listing,
     render,
     sequence,
@@ -84,7 +85,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for command in COMMANDS:
-        command.add_parser(sub)
+        if command is learn:  # `learn boids` lives in a module of its own
+            learn.add_parser(sub, applications=(learn_boids.add_parser,))
+        else:
+            command.add_parser(sub)
     return parser
 
 
