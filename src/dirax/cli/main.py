@@ -36,11 +36,13 @@ from dirax.cli import (
     import_glsl,
     info,
     learn,
+    learn_boids,
     listing,
     render,
     sequence,
     smooth,
     synth,
+    synth_compare,
     trace,
     view,
 )
@@ -63,6 +65,7 @@ COMMANDS = (
     smooth,
     trace,
     synth,
+    synth_compare,
     learn,
 )
 
@@ -84,7 +87,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for command in COMMANDS:
-        command.add_parser(sub)
+        if command is learn:  # `learn boids` lives in a module of its own
+            learn.add_parser(sub, applications=(learn_boids.add_parser,))
+        else:
+            command.add_parser(sub)
     return parser
 
 
