@@ -15,8 +15,8 @@ from tests.glsl.helpers import as_rgb, relative, small_size
 ACROSS = 10
 # dx.raymarch records its loop so that Aδ differentiates the loop as a whole (Eqs. 3.6, 3.10);
 # its export is the unrolled loop, which imports as plain code: same picture, other gradients
-RAYMARCH_LOOPS = {"tf_raymarch"}
-SLOW = {"siggraph_logo"}  # 6.7k nodes: its gradients are checked by the benchmark script
+# (measured for tf_raymarch and gear; siggraph_logo's 6.7k nodes are too slow for a test)
+RAYMARCH_LOOPS = {"tf_raymarch", "gear", "siggraph_logo"}
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +47,7 @@ def test_builtin_round_trip_renders_the_same(imported, name):
 
 
 @pytest.mark.filterwarnings("ignore::dirax.NonFiniteWarning")
-@pytest.mark.parametrize("name", sorted(set(BUILTINS) - RAYMARCH_LOOPS - SLOW))
+@pytest.mark.parametrize("name", sorted(set(BUILTINS) - RAYMARCH_LOOPS))
 def test_builtin_round_trip_has_the_same_adelta_gradient(imported, name):
     program, back = BUILTINS[name], imported[name]
     spec = program.params[-1]
