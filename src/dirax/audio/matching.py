@@ -18,6 +18,8 @@ from pathlib import Path
 import jax.numpy as jnp
 import numpy as np
 
+from dirax.audio import finetune as onset_finetune
+from dirax.audio.finetune import FinetuneResult
 from dirax.audio.losses import TERMS, WINDOWS, DeepFeatureLoss, SpectralLoss
 from dirax.audio.procedure import (
     DROPPED,
@@ -73,6 +75,7 @@ class AudioFitResult:
     wall_seconds: float
     rendered_terms: np.ndarray  # (3, windows) of `audio` itself (time-domain filters)
     files: dict = field(default_factory=dict)
+    finetuned: FinetuneResult | None = None  # the §4.4.5 finetune of the best result
 
     @property
     def loss(self) -> float:
@@ -100,6 +103,7 @@ class AudioFitResult:
             "wall_seconds": self.wall_seconds,
             "iterations": int(len(self.history["iteration"])),
             "config": self.config.to_json(),
+            **({"finetune": self.finetuned.summary()} if self.finetuned is not None else {}),
         }
 
 
@@ -142,6 +146,7 @@ def fit(
     init=None,
     deep: DeepFeatureLoss | None = None,
     log=None,
+    finetune=False,
     **options,
 ) -> AudioFitResult:
     """Fit `synth`'s parameters to `target` (a sound file path, a `Target`, or a 1-D array).
@@ -152,8 +157,11 @@ def fit(
     ranges) run as one vmapped batch for up to `iters` Adam iterations, gradients by
     `method` ("adelta" or "ad"). `init` (a dict or a list of dicts) starts restarts from
     given values. With `out`, outputs and checkpoints go there; `resume=True` continues.
-    `deep` plugs in a deep-feature loss (off by default). Other keywords go to
-    `AudioFitConfig` (learning_rate, early_termination, terminate_fraction, time_limit, ...).
+    `deep` plugs in a deep-feature loss (off by default). `finetune` (True, or a dict of
+    `audio.finetune.finetune` keywords: onset, iters, learning_rate) finetunes the best
+    result's onset afterwards (§4.4.5; FM synth only): `result.finetuned`,
+    best_finetuned.wav. Other keywords go to `AudioFitConfig` (learning_rate,
+    early_termination, terminate_fraction, time_limit, ...).
     """
     working_rate = int(rate if rate is not None else getattr(synth, "rate", DEFAULT_RATE))
     windows = tuple(options.pop("windows", WINDOWS))
@@ -162,6 +170,7 @@ def fit(
     for note in target.notes if loaded_here else ():
         (log or _printer(progress))(note)
     config = _config(synth, target, restarts, iters, seed, method, windows, options)
+    finetune_kw = onset_finetune.finetune_options(finetune, synth)  # refused before any work, not after it
     if resume and out is None:
         raise AudioError("resume needs the output folder of the fit to continue (out=...)")
     model = SynthModel(synth, config.samples, config.method)
@@ -178,6 +187,11 @@ def fit(
     )
     state = _run(objective, state, bar, out, fingerprint)
     result = _result(objective, state, target, config)
+    if finetune_kw is not None:
+        bar.log(f"finetuning the best result's onset (§4.4.5): {finetune_kw}")
+        result.finetuned = onset_finetune.finetune(
+            synth, result.params, target, progress=progress, **finetune_kw
+        )
     if out is not None:
         from dirax.audio.report import write_outputs
 

@@ -1,7 +1,7 @@
 """The files a synth fit writes (`dx.audio.fit(out=...)`, `dirax synth-fit --out`).
 
 The last step of the audio pipeline: best.wav and best_2..4.wav (16-bit PCM at the target
-file's own rate, level and length), params.json (what `dirax synth-render` reads back),
+file's own rate, level and length), best_finetuned.wav after a finetune (§4.4.5), params.json (what `dirax synth-render` reads back),
 spectrograms.png (target | result on a log-frequency axis, one colour scale), convergence.png
 (each restart's weighted loss against its own clock, and the median), history.csv (one row per
 iteration and restart, every term at every window) and summary.json. Every file is written
@@ -47,6 +47,9 @@ def write_outputs(out, result) -> dict[str, Path]:
     for k, audio in enumerate(result.selected_audio):
         name = "best.wav" if k == 0 else f"best_{k + 1}.wav"
         files[name] = write_like_source(out / name, audio, result.target)
+    if result.finetuned is not None:  # §4.4.5: the best result with the impulse onset
+        path = out / "best_finetuned.wav"
+        files["best_finetuned.wav"] = write_like_source(path, result.finetuned.audio, result.target)
     files["params.json"] = _write_json(out / "params.json", params_document(result, result.params))
     files["spectrograms.png"] = plot_spectrograms(
         out / "spectrograms.png", result.target.audio, result.audio, result.target.rate

@@ -91,7 +91,8 @@ def adsr(t, stages, note_off, *, exp_release=False, am=None):
     return level * tail
 
 
-def _voice(t, p):
+def voice(t, p):
+    """The carrier's waveform y(t) of the PM voice (unit amplitude, before gain and ADSR)."""
     f_c = dx.exp(LN2 * p.carrier_log2hz)
     modulation = 0.0
     for k, osc in enumerate(OSCILLATORS[1:]):
@@ -107,7 +108,7 @@ def synth_function(options: SynthOptions):
     def fm_synth(t, p):
         am = p.am if options.am else None
         envelope = adsr(t, p.adsr, p.note_off, exp_release=options.exp_release, am=am)
-        fm = p.gain * envelope * _voice(t, p)
+        fm = p.gain * envelope * voice(t, p)
         if not options.noise:
             return dx.vec2(fm, 0.0)
         # white noise of unit variance, one draw per sample and seed (decision 10)

@@ -65,6 +65,14 @@ def print_fit(result, out) -> None:
         print(f"stopped early (Pareto rank): restarts {stopped}", file=out)
     if best["restarts_dropped"]:
         print(f"dropped (non-finite loss): restarts {best['restarts_dropped']}", file=out)
+    if result.finetuned is not None:
+        ft = result.finetuned
+        print(
+            f"finetune (impulse at {ft.onset:.4f} s): loss of the first 2048 samples "
+            f"{ft.loss_before:.4g} -> {ft.loss_after:.4g}; attack (first 0.07 s) spectral L2 "
+            f"{ft.attack_l2_before:.3g} -> {ft.attack_l2_after:.3g}",
+            file=out,
+        )
     for path in result.files.values():
         print(f"wrote {path}", file=out)
 
@@ -93,9 +101,26 @@ def cmd_synth_fit(args, out) -> int:
             resume=bool(args.resume),
             progress=not args.quiet,
             learning_rate=args.lr,
+            finetune=_finetune_options(args),
         )
     print_fit(result, out)
     return 0
+
+
+def _finetune_options(args):
+    """--finetune [--onset S] [--finetune-iters N] -> fit(finetune=...); the finetune's
+    options without --finetune are an error (they would be silently ignored)."""
+    given = {
+        key: value
+        for key, value in (("onset", args.onset), ("iters", args.finetune_iters))
+        if value is not None
+    }
+    if not args.finetune:
+        if given:
+            flags = ", ".join("--" + ("finetune-iters" if k == "iters" else k) for k in given)
+            raise DiraxError(f"{flags} set(s) the finetune; add --finetune to run it")
+        return False
+    return given
 
 
 def _out_folder(args) -> Path:
@@ -174,6 +199,26 @@ def add_parser(sub) -> None:
         type=float,
         default=0.02,
         help="Adam learning rate, in units of each parameter's range (default 0.02)",
+    )
+    p.add_argument(
+        "--finetune",
+        action="store_true",
+        help="after the fit, swap the noise branch for a filtered impulse at the onset and "
+        "refit the impulse and the ADSR on the first 2048 samples (§4.4.5); writes "
+        "best_finetuned.wav (FM synth only)",
+    )
+    p.add_argument(
+        "--onset",
+        type=float,
+        metavar="SECONDS",
+        help="the impulse's time for --finetune (default: where the target first reaches "
+        "10%% of its peak)",
+    )
+    p.add_argument(
+        "--finetune-iters",
+        type=int,
+        metavar="N",
+        help="Adam iterations of --finetune (default 200)",
     )
     p.add_argument("--resume", metavar="DIR", help="continue the fit checkpointed in DIR")
     p.add_argument("--force", action="store_true", help=rundir.FORCE_HELP)
