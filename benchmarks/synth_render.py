@@ -4,7 +4,11 @@ renders, and SynthAX (the closest JAX peer) rendering an FM voice in the same ru
     PYTHONPATH=src python benchmarks/synth_render.py [--seconds 1.0] [--rate 16000] [--reps 10]
 
 Prints one JSON object: times are medians over --reps calls of jitted functions, after one warm
-call (compile time is reported apart). "x real time" = clip seconds / wall seconds.
+call (compile time is reported apart). "x real time" = clip seconds / wall seconds. Every time
+is also measured in this process's CPU seconds (`*_cpu_s`, all its threads: what the call
+costs whatever else the machine runs; on an otherwise idle machine the wall time is at most
+about that), and `--fit-step` adds the batched step of `dirax synth-fit` (8 restarts, Aδ):
+trace, XLA compile and one iteration, the profile of the default run.
 """
 
 from __future__ import annotations
@@ -22,17 +26,22 @@ import numpy as np
 import dirax as dx
 from dirax.audio import fm_synth, random_start
 
+CPU_TIMES: dict[int, float] = {}  # id(fn) -> median CPU seconds of its last `timed` call
+
 
 def timed(fn, *args, reps: int) -> tuple[float, float]:
-    """(first call incl. compile, median of the next `reps`) in seconds."""
+    """(first call incl. compile, median of the next `reps`) in wall seconds; the median in
+    CPU seconds goes to CPU_TIMES[id(fn)]."""
     start = time.perf_counter()
     jax.block_until_ready(fn(*args))
     first = time.perf_counter() - start
-    times = []
+    times, cpu = [], []
     for _ in range(reps):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         jax.block_until_ready(fn(*args))
         times.append(time.perf_counter() - start)
+        cpu.append(time.process_time() - start_cpu)
+    CPU_TIMES[id(fn)] = float(np.median(cpu))
     return first, float(np.median(times))
 
 
@@ -47,11 +56,15 @@ def dirax_numbers(options: dict, seconds: float, rate: int, reps: int, restarts:
         grad = jax.jit(jax.grad(lambda p, f=f: jnp.sum(f(p) ** 2)))
         compile_fwd, t_fwd = timed(forward, params, reps=reps)
         compile_grad, t_grad = timed(grad, params, reps=reps)
+        cpu_fwd, cpu_grad = CPU_TIMES[id(forward)], CPU_TIMES[id(grad)]
         out[method] = {
             "forward_s": t_fwd,
             "x_real_time": seconds / t_fwd,
             "gradient_s": t_grad,
             "gradient_in_forward_renders": t_grad / t_fwd,
+            "forward_cpu_s": cpu_fwd,
+            "x_real_time_cpu": seconds / cpu_fwd,
+            "gradient_in_forward_renders_cpu": cpu_grad / cpu_fwd,
             "first_call_s": {"forward": compile_fwd, "gradient": compile_grad},
         }
     batch = {k: jnp.stack([v] * restarts) for k, v in params.items()}
@@ -82,11 +95,71 @@ def synthax_numbers(seconds: float, rate: int, reps: int) -> dict:
         compile_s, t = timed(render, params, reps=reps)
         grad = jax.jit(jax.grad(lambda p, s=synth: jnp.sum(s.apply(p) ** 2)))
         _, t_grad = timed(grad, params, reps=reps)
+        cpu, cpu_grad = CPU_TIMES[id(render)], CPU_TIMES[id(grad)]
         out[name] = {
             "forward_s": t,
             "x_real_time": seconds / t,
             "gradient_in_forward_renders": t_grad / t,
+            "forward_cpu_s": cpu,
+            "x_real_time_cpu": seconds / cpu,
+            "gradient_in_forward_renders_cpu": cpu_grad / cpu,
             "first_call_s": compile_s,
+        }
+    return out
+
+
+def fit_step_numbers(seconds: float, rate: int, restarts: int, reps: int) -> dict:
+    """The batched Aδ step of `dirax synth-fit fm` (the default run's loop body) on a tone of
+    `seconds`: dirax trace + lowering, XLA compile, first run, then one iteration (median of
+    `reps`), each in wall and CPU seconds."""
+    from dirax.audio import procedure
+    from dirax.audio.losses import SpectralLoss
+
+    samples = round(seconds * rate)
+    t = np.arange(samples) / rate
+    target = (0.5 * np.sin(2 * np.pi * 262.0 * t) * np.exp(-4 * t)).astype(np.float32)
+    synth = fm_synth(rate=rate, duration=seconds)
+    config = procedure.AudioFitConfig(samples=samples, rate=rate, restarts=restarts).validate()
+    objective = procedure.Objective(
+        procedure.SynthModel(synth, samples, "adelta"), SpectralLoss.of(target, rate), config
+    )
+    clock = {"wall": time.perf_counter, "cpu": time.process_time}
+    marks = {k: [f()] for k, f in clock.items()}
+
+    def mark():
+        for k, f in clock.items():
+            marks[k].append(f())
+
+    inits = objective.space.random_inits(restarts, np.random.default_rng(1))
+    state = procedure.initial_state(objective, inits)  # compiles and runs the loss evaluation
+    mark()
+    u, opt_state = procedure.device_state(objective, state)
+    example = (
+        u,
+        opt_state,
+        jnp.ones(restarts, dtype=bool),
+        jnp.zeros(restarts, jnp.uint32),
+        jax.random.split(jax.random.PRNGKey(0), restarts),
+        jnp.ones(3, jnp.float32),
+    )
+    lowered = objective.step.lower(*example)
+    mark()
+    compiled = lowered.compile()
+    mark()
+    jax.block_until_ready(compiled(*example))
+    mark()
+    for _ in range(reps):
+        jax.block_until_ready(compiled(*example))
+    mark()
+    out = {"restarts": restarts, "samples": samples}
+    for k, m in marks.items():
+        d = np.diff(m)
+        out[k] = {
+            "initial_evaluation_s": d[0],
+            "trace_s": d[1],
+            "xla_compile_s": d[2],
+            "first_run_s": d[3],
+            "iteration_s": d[4] / reps,
         }
     return out
 
@@ -125,6 +198,7 @@ def main() -> None:
     parser.add_argument("--rate", type=int, default=16000)
     parser.add_argument("--reps", type=int, default=10)
     parser.add_argument("--restarts", type=int, default=8)
+    parser.add_argument("--fit-step", action="store_true", help="also profile the fit's step")
     args = parser.parse_args()
     report = {
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs visible",
@@ -141,6 +215,8 @@ def main() -> None:
         ),
         "synthax": synthax_numbers(args.seconds, args.rate, args.reps),
     }
+    if args.fit_step:
+        report["fit_step"] = fit_step_numbers(args.seconds, args.rate, args.restarts, args.reps)
     print(json.dumps(report, indent=1))
 
 

@@ -13,8 +13,13 @@ import numpy as np
 import pytest
 import soundfile
 
+import dirax as dx
 from dirax.audio import matching as audio_fit
 from dirax.audio import procedure
+from dirax.audio.losses import SpectralLoss
+from dirax.audio.options import synth_options
+from dirax.audio.registry import declarations
+from dirax.audio.synth import adsr
 from dirax.optimize.space import ParamSpace
 from tests.audio import toy
 
@@ -133,3 +138,46 @@ def test_checkpoint_round_trip_and_mismatch(tmp_path):
     assert len(back.history["terms"]) == 2
     with pytest.raises(procedure.AudioError, match="different fit .*seed"):
         procedure.load_checkpoint(tmp_path, {"synth": "toy", "seed": 2})
+
+
+# --- spec §6.1 item 16: dead-gradient recovery (Eq. 4.3a against the plain clamp) ------------
+
+ENVELOPE = declarations(synth_options(), toy.RATE, 0.25)
+
+
+@dx.program(params={"adsr": ENVELOPE["adsr"]}, axes=("t",))
+def enveloped_tone(t, p):
+    """The FM synth's own ADSR (`audio.synth.adsr`, its declared bounds) on a 440 Hz sine."""
+    seconds = t / toy.RATE
+    return 0.5 * adsr(seconds, p.adsr, 0.2) * dx.sin(2 * np.pi * 440.0 * seconds)
+
+
+def _attack_after(method: str, target, start: np.ndarray) -> float:
+    """The attack a 150-iteration fit ends at from `start` (no clipping of the start),
+    gradients of this continuous program by AD either way: only the clamp differs."""
+    config = procedure.AudioFitConfig(
+        samples=len(target),
+        rate=toy.RATE,
+        iters=150,
+        restarts=1,
+        method=method,
+        early_termination=False,
+        windows=(512, 1024),
+    ).validate()
+    model = procedure.SynthModel(enveloped_tone, config.samples, method)
+    objective = procedure.Objective(model, SpectralLoss.of(target, toy.RATE, (512, 1024)), config)
+    state = procedure.initial_state(objective, start[None])
+    objective.loss = objective.loss.with_weights(state.weights)
+    state = procedure.run_loop(objective, state, procedure.LoopHooks())
+    theta = objective.space.to_theta(state.best_u[0])
+    return float(theta[0])
+
+
+def test_dead_gradient_recovery():
+    true = np.array([0.05, 0.05, 0.5, 0.1])
+    target = np.asarray(enveloped_tone.render(shape=(4000,), params={"adsr": true}), np.float32)
+    start = true.copy()
+    start[0] = -0.1  # clamped to the shortest stage: plain AD sees no attack at all
+    recovered = _attack_after("adelta", target, start)
+    assert abs(recovered - 0.05) < 0.2 * 0.05, recovered
+    assert _attack_after("ad", target, start) == pytest.approx(-0.1)  # the plain clamp: stuck

@@ -85,7 +85,8 @@ def impulse_sos(values: dict, rate: float, xp=np):
 def impulse_signal(values: dict, rate: float, samples: int, onset_sample: int):
     """s · cascade(δ[n - n0]) over `samples` samples, in JAX (differentiable)."""
     x = jnp.zeros(samples).at[onset_sample].set(1.0)
-    return jnp.reshape(values["impulse_gain"], ()) * cascade_filter(x, impulse_sos(values, rate, jnp))
+    gain = jnp.reshape(values["impulse_gain"], ())
+    return gain * cascade_filter(x, impulse_sos(values, rate, jnp))
 
 
 def cascade_filter(x, sections):
@@ -231,7 +232,8 @@ class Finetune:
         """The first SAMPLES samples of the finetuned sound, in JAX."""
         values = clamp_params(self.space.to_dict(theta), self.program, "adelta")
         envelope = self.envelope(values, 0)
-        fm = causal_convolution(envelope * jnp.asarray(self.voice[:SAMPLES], jnp.float32), self.h_fm)
+        head = jnp.asarray(self.voice[:SAMPLES], jnp.float32)
+        fm = causal_convolution(envelope * head, self.h_fm)
         return fm + impulse_signal(values, self.rate, SAMPLES, self.onset_sample)
 
     def full_sound(self, theta: np.ndarray) -> np.ndarray:
@@ -258,7 +260,9 @@ class Finetune:
         """Spectral L2 of the first 0.07 s (Fig. 4.5: window 512, hop 128) against the target."""
         n = max(ATTACK_WINDOW, round(ATTACK_SECONDS * self.rate))
         spectra = [
-            magnitude(stft(jnp.asarray(x[:n], jnp.float32), ATTACK_WINDOW, ATTACK_HOP, normalized=True))
+            magnitude(
+                stft(jnp.asarray(x[:n], jnp.float32), ATTACK_WINDOW, ATTACK_HOP, normalized=True)
+            )
             for x in (audio, self.target)
         ]
         return float(spectral_l2(*spectra))

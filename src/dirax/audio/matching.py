@@ -170,7 +170,8 @@ def fit(
     for note in target.notes if loaded_here else ():
         (log or _printer(progress))(note)
     config = _config(synth, target, restarts, iters, seed, method, windows, options)
-    finetune_kw = onset_finetune.finetune_options(finetune, synth)  # refused before any work, not after it
+    # bad finetune options are refused before any work, not after the fit
+    finetune_kw = onset_finetune.finetune_options(finetune, synth)
     if resume and out is None:
         raise AudioError("resume needs the output folder of the fit to continue (out=...)")
     model = SynthModel(synth, config.samples, config.method)

@@ -31,6 +31,7 @@ from dirax.audio.select import TERMINATE_FRACTION, check_iterations, terminate
 from dirax.errors import AudioError, check_seed  # noqa: F401 (AudioError re-used by tests)
 from dirax.jax_api import jax_function
 from dirax.optimize import rundir
+from dirax.optimize.fit import compile_ahead, device_state, noise_seeds
 from dirax.optimize.space import ParamSpace
 
 METHODS = ("adelta", "ad")
@@ -180,13 +181,6 @@ class Objective:
         return u, opt_state, value, terms, finite
 
 
-def noise_seeds(config: AudioFitConfig, iteration: int) -> np.ndarray:
-    """A fresh seed per (restart, iteration): noise and categorical scores U are redrawn each
-    iteration (decision 10), reproducibly from the fit's seed."""
-    base = (config.seed * 1_000_003 + iteration * config.restarts) % 2**32
-    return ((base + np.arange(config.restarts)) % 2**32).astype(np.uint32)
-
-
 HISTORY_KEYS = ("iteration", "time", "loss", "terms")
 
 
@@ -229,12 +223,6 @@ def initial_state(objective: Objective, inits: np.ndarray) -> LoopState:
     )
 
 
-def device_state(objective: Objective, state: LoopState):
-    treedef = jax.tree.structure(jax.vmap(objective.optimizer.init)(jnp.asarray(state.u)))
-    opt_state = jax.tree.unflatten(treedef, [jnp.asarray(x) for x in state.opt_leaves])
-    return jnp.asarray(state.u), opt_state
-
-
 def run_loop(objective: Objective, state: LoopState, hooks: LoopHooks) -> LoopState:
     """Advance `state` to the end of the budget (or the time limit, or until no restart
     runs). Ctrl-C (`hooks.stop_requested`) raises KeyboardInterrupt with `state` whole."""
@@ -243,7 +231,7 @@ def run_loop(objective: Objective, state: LoopState, hooks: LoopHooks) -> LoopSt
     u, opt_state = device_state(objective, state)
     key = jax.random.PRNGKey(config.seed)
     weights = jnp.asarray(state.weights, jnp.float32)
-    step = compile_step(objective, state)
+    step = compile_step(objective, state, hooks.log)
     last_save = time.perf_counter()
     try:
         while _goes_on(state, config, hooks):
@@ -270,8 +258,9 @@ def run_loop(objective: Objective, state: LoopState, hooks: LoopHooks) -> LoopSt
     return state
 
 
-def compile_step(objective: Objective, state: LoopState):
-    """The batched step compiled ahead of the loop, so no iteration's clock includes XLA."""
+def compile_step(objective: Objective, state: LoopState, log=None):
+    """The batched step compiled ahead of the loop and run once (`optimize.fit.compile_ahead`),
+    so no iteration's clock includes XLA or the first run's allocations."""
     r = objective.config.restarts
     u, opt_state = device_state(objective, state)
     example = (
@@ -282,7 +271,11 @@ def compile_step(objective: Objective, state: LoopState):
         jax.random.split(jax.random.PRNGKey(0), r),
         jnp.ones(len(TERMS), jnp.float32),
     )
-    return objective.step.lower(*example).compile()
+    start = time.perf_counter()
+    compiled = compile_ahead(objective.step, example)
+    if log is not None:
+        log(f"compiled the batched step in {time.perf_counter() - start:.1f} s")
+    return compiled
 
 
 @dataclass

@@ -30,6 +30,7 @@ EQ_BANDS = ("lowshelf", "highshelf", "peak")
 CUTOFFS = ("lowpass", "highpass")
 LOG2_Q = (math.log2(0.1), math.log2(10.0))
 LOG2_MIN_HZ = math.log2(20.0)
+MIN_STAGE = 1e-4  # s: the shortest ADSR stage, so t / attack never divides by zero
 
 
 def _filter_chain(prefix: str, rate: float) -> dict[str, Param]:
@@ -58,9 +59,12 @@ def _filter_chain(prefix: str, rate: float) -> dict[str, Param]:
 
 def _envelope(prefix: str, duration: float) -> dict[str, Param]:
     return {
+        # stage times bounded below by the synth's own guard max(stage, MIN_STAGE), not by 0:
+        # at a bound of 0 the guard hides the stage from the loss, so Eq. 4.3a would get no
+        # gradient to bring an out-of-range time back (spec §6.1 item 16)
         f"{prefix}adsr": param(
             (0.01, 0.1, 0.7, 0.2),
-            lo=0.0,
+            lo=(MIN_STAGE, MIN_STAGE, 0.0, MIN_STAGE),
             hi=(1.0, 2.0, 1.0, 5.0),
             init=((0.0, 0.0, 0.0, 0.0), (1.0, 2.0, 1.0, 2.0)),
             scale=0.5,

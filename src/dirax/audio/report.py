@@ -1,10 +1,11 @@
 """The files a synth fit writes (`dx.audio.fit(out=...)`, `dirax synth-fit --out`).
 
 The last step of the audio pipeline: best.wav and best_2..4.wav (16-bit PCM at the target
-file's own rate, level and length), best_finetuned.wav after a finetune (§4.4.5), params.json (what `dirax synth-render` reads back),
-spectrograms.png (target | result on a log-frequency axis, one colour scale), convergence.png
-(each restart's weighted loss against its own clock, and the median), history.csv (one row per
-iteration and restart, every term at every window) and summary.json. Every file is written
+file's own rate, level and length), best_finetuned.wav after a finetune (§4.4.5), params.json
+(what `dirax synth-render` reads back), spectrograms.png (target | result on a log-frequency
+axis, one colour scale), convergence.png (each restart's weighted loss against its own clock,
+and the median), history.csv (one row per iteration and restart, every term at every window)
+and summary.json. Every file is written
 through `dirax.optimize.rundir` (atomic; a `--force` run replaces the old one only here).
 """
 

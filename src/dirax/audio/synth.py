@@ -25,7 +25,7 @@ from typing import cast
 import numpy as np
 
 from dirax.audio.options import WAVEFORMS, SynthOptions, synth_options
-from dirax.audio.registry import OSCILLATORS, count, declarations
+from dirax.audio.registry import MIN_STAGE, OSCILLATORS, count, declarations
 from dirax.dsl import functions as dx
 from dirax.dsl.choice import choice
 from dirax.errors import ParamError
@@ -34,7 +34,6 @@ from dirax.transforms.resample import Resample
 
 TWO_PI = 2.0 * math.pi
 LN2 = math.log(2.0)
-MIN_STAGE = 1e-4  # s: the shortest ADSR stage, so t / attack never divides by zero
 
 
 # --- waveforms, aligned so each has a positive fundamental sin(2π phi) (spec §1.4) ------------

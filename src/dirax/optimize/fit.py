@@ -336,10 +336,17 @@ def compile_step(objective: Objective, state: FitState, log=None):
         jnp.zeros(config.restarts, jnp.uint32),
         jax.random.split(jax.random.PRNGKey(0), config.restarts),
     )
-    compiled = objective.step.lower(*example).compile()
-    jax.block_until_ready(compiled(*example))  # first run (allocations) off the clock too
+    compiled = compile_ahead(objective.step, example)
     if log:
         log(f"compiled the batched step in {time.perf_counter() - start:.1f} s")
+    return compiled
+
+
+def compile_ahead(step, example: tuple):
+    """`step` (a jitted function) compiled for `example`'s shapes and run once on it, so
+    neither XLA nor the first run's allocations land on an iteration's clock."""
+    compiled = step.lower(*example).compile()
+    jax.block_until_ready(compiled(*example))
     return compiled
 
 
