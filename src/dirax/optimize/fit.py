@@ -16,6 +16,7 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import jax
 import jax.numpy as jnp
@@ -203,7 +204,30 @@ def initial_state(objective: Objective, inits: np.ndarray) -> FitState:
     )
 
 
-def noise_seeds(config: FitConfig, iteration: int) -> np.ndarray:
+class SeededRun(Protocol):
+    """What `noise_seeds` reads of a fit's config (`FitConfig`, the audio fit's too)."""
+
+    @property
+    def seed(self) -> int: ...
+
+    @property
+    def restarts(self) -> int: ...
+
+
+class BatchState(Protocol):
+    """What `device_state` reads of a loop's state (`FitState`, the audio loop's too)."""
+
+    u: np.ndarray
+    opt_leaves: list
+
+
+class HasOptimizer(Protocol):
+    """An objective with an optax optimizer (`Objective`, the audio one too)."""
+
+    optimizer: optax.GradientTransformation
+
+
+def noise_seeds(config: SeededRun, iteration: int) -> np.ndarray:
     """A fresh random-variable seed per (restart, iteration), reproducible from the seed."""
     base = (config.seed * 1_000_003 + iteration * config.restarts) % 2**32
     return ((base + np.arange(config.restarts)) % 2**32).astype(np.uint32)
@@ -315,7 +339,7 @@ def _iteration(step, device: _DeviceState, state, schedule: LoopSchedule, config
     return loss, mse
 
 
-def device_state(objective: Objective, state: FitState):
+def device_state(objective: HasOptimizer, state: BatchState):
     """(u, Adam state) of `state` as device arrays, the Adam state rebuilt from its leaves."""
     treedef = jax.tree.structure(jax.vmap(objective.optimizer.init)(jnp.asarray(state.u)))
     opt_state = jax.tree.unflatten(treedef, [jnp.asarray(x) for x in state.opt_leaves])
