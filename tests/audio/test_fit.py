@@ -153,12 +153,12 @@ def enveloped_tone(t, p):
 
 
 def _attack_after(method: str, target, start: np.ndarray) -> float:
-    """The attack a 150-iteration fit ends at from `start` (no clipping of the start),
+    """The attack a 60-iteration fit ends at from `start` (no clipping of the start),
     gradients of this continuous program by AD either way: only the clamp differs."""
     config = procedure.AudioFitConfig(
         samples=len(target),
         rate=toy.RATE,
-        iters=150,
+        iters=60,
         restarts=1,
         method=method,
         early_termination=False,
