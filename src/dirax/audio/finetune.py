@@ -213,8 +213,9 @@ class Finetune:
 
     def _voice(self) -> np.ndarray:
         """gain · voice(t) over the whole clip, forward only (every FM parameter frozen)."""
+        sharpness = float(self.synth.options.smooth_waveforms)
         program = AudioProgram(
-            lambda t, q: q.gain * voice(t, q),
+            lambda t, q: q.gain * voice(t, q, sharpness),
             dict(self.synth.declarations),
             "fm_voice",
             rate=self.rate,

@@ -25,6 +25,7 @@ import optax
 
 from dirax.analysis import dirac_params
 from dirax.errors import FitError, check_seed
+from dirax.gradients import ASSIGNMENTS
 from dirax.jax_api import jax_function
 from dirax.optimize.channels import match_channels
 from dirax.optimize.loss import MultiscaleLoss, stage_length, stage_weights
@@ -56,12 +57,15 @@ class FitConfig:
     multiscale: bool = True  # False: plain full-resolution L2 throughout ("vanilla")
     time_limit: float | None = None  # stop once the loop has run this many seconds
     result_supersample: int = 4  # samples per pixel and axis of the final result picture
+    assignment: str = "average"  # Aδ: which pixel keeps an edge's jump (transforms.adelta)
 
     def validate(self) -> FitConfig:
         if self.method not in METHODS:
             raise FitError(f"--method must be one of {', '.join(METHODS)}, got {self.method!r}")
         if self.schedule not in SCHEDULES:
             raise FitError(f"the schedule must be one of {SCHEDULES}, got {self.schedule!r}")
+        if self.assignment not in ASSIGNMENTS:
+            raise FitError(f"assignment must be one of {ASSIGNMENTS}, got {self.assignment!r}")
         for name in ("iters", "restarts", "alternations", "spsa_samples", "result_supersample"):
             value = getattr(self, name)
             if not isinstance(value, (int, np.integer)) or value < 1:
@@ -100,7 +104,9 @@ class Objective:
         self.loss = MultiscaleLoss(self.match.target)
         width, height = config.size
         method = config.method if config.method in ("adelta", "ad") else "ad"
-        self.render = jax_function(model, width, height, method=method)
+        self.render = jax_function(
+            model, width, height, method=method, assignment=config.assignment
+        )
         self.u_lo = jnp.asarray(self.space.lo / self.space.scale, jnp.float32)
         self.u_hi = jnp.asarray(self.space.hi / self.space.scale, jnp.float32)
         schedule = config.learning_rate
