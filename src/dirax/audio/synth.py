@@ -25,7 +25,7 @@ from typing import cast
 import numpy as np
 
 from dirax.audio.options import SOFTMAX_TEMPERATURE, WAVEFORMS, SynthOptions, synth_options
-from dirax.audio.registry import OSCILLATORS, count, declarations
+from dirax.audio.registry import MIN_STAGE, OSCILLATORS, count, declarations
 from dirax.dsl import functions as dx
 from dirax.dsl.choice import choice
 from dirax.errors import ParamError
@@ -34,7 +34,6 @@ from dirax.transforms.resample import Resample
 
 TWO_PI = 2.0 * math.pi
 LN2 = math.log(2.0)
-MIN_STAGE = 1e-4  # s: the shortest ADSR stage, so t / attack never divides by zero
 
 
 # --- waveforms, aligned so each has a positive fundamental sin(2π phi) (spec §1.4) ------------
@@ -135,7 +134,9 @@ def adsr(t, stages, note_off, *, exp_release=False, am=None):
     return level * tail
 
 
-def _voice(t, p, sharpness: float = 0.0):
+def voice(t, p, sharpness: float = 0.0):
+    """The carrier's waveform y(t) of the PM voice (unit amplitude, before gain and ADSR);
+    `sharpness` > 0: the smoothed waveforms' softmax mix (`smooth_waveforms`)."""
     f_c = dx.exp(LN2 * p.carrier_log2hz)
     modulation = 0.0
     for k, osc in enumerate(OSCILLATORS[1:]):
@@ -152,7 +153,7 @@ def synth_function(options: SynthOptions):
     def fm_synth(t, p):
         am = p.am if options.am else None
         envelope = adsr(t, p.adsr, p.note_off, exp_release=options.exp_release, am=am)
-        fm = p.gain * envelope * _voice(t, p, float(options.smooth_waveforms))
+        fm = p.gain * envelope * voice(t, p, float(options.smooth_waveforms))
         if not options.noise:
             return dx.vec2(fm, 0.0)
         # white noise of unit variance, one draw per sample and seed (decision 10)
