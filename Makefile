@@ -19,8 +19,10 @@ demo: $(STAMP)
 		--size 240x160 --restarts 4 --iters 400 --out out/demo
 	@echo "demo: out/demo/compare.png shows target | start | fit | difference"
 
+# two workers (pytest-xdist), each running whole files so that module-scoped fixtures (compiled
+# fits, tunes) are built once: 890 s -> 506 s of pytest on 2 cores, the same 1656 tests
 test: $(STAMP)
-	$(PY) -m pytest
+	$(PY) -m pytest -n 2 --dist loadfile
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks examples
