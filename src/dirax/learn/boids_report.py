@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from dirax.optimize import rundir
+from dirax.learn.report import write_figure
 
 STYLE = {"ours": ("tab:blue", "ours (trace)"), "io": ("tab:red", "I/O"), "naive": ("gray", "naive")}
 
@@ -30,10 +30,4 @@ def write_boids_curves(folder: Path, errors: dict, train_range: tuple[int, int])
     ax.set_ylabel("single-step error (normalised MSE)")
     ax.legend()
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    try:
-        return rundir.atomic_write(
-            folder / "curves.png", lambda handle: fig.savefig(handle, format="png", dpi=100)
-        )
-    finally:
-        plt.close(fig)
+    return write_figure(fig, folder / "curves.png")

@@ -59,10 +59,15 @@ def write_curves(folder: Path, curves: dict[str, list], input_psnr: float) -> Pa
     ax.set_ylabel("validation PSNR (dB)")
     ax.legend()
     ax.grid(alpha=0.3)
+    return write_figure(fig, folder / "curves.png")
+
+
+def write_figure(fig, path: Path) -> Path:
+    """A matplotlib figure written whole (atomically) as a PNG, then closed."""
+    import matplotlib.pyplot as plt
+
     fig.tight_layout()
     try:
-        return rundir.atomic_write(
-            folder / "curves.png", lambda handle: fig.savefig(handle, format="png", dpi=100)
-        )
+        return rundir.atomic_write(path, lambda handle: fig.savefig(handle, format="png", dpi=100))
     finally:
         plt.close(fig)
