@@ -195,6 +195,17 @@ def make_synth(name: str, options: dict, rate: int, seconds: float):
     return load_program(name)
 
 
+def synth_for_target(args, options: dict, command: str, out):
+    """(synth, target) of a synth command: the --target WAV read (what was done to it, mixed
+    down or resampled, printed to `out`) and the synth laid out at its rate and length."""
+    from dirax.audio.wav import load_target
+
+    target = load_target(args.target, args.rate)
+    for note in target.notes:
+        print(f"dirax {command}: {note}", file=out)
+    return make_synth(args.synth, options, target.rate, target.seconds), target
+
+
 __all__ = [
     "BACKENDS",
     "EXIT_ERROR",
@@ -217,4 +228,5 @@ __all__ = [
     "parse_size",
     "read_params",
     "scenes_module",
+    "synth_for_target",
 ]

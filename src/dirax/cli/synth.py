@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from dirax.cli.args import SYNTH_HELP, make_synth, read_options
+from dirax.cli.args import SYNTH_HELP, make_synth, read_options, synth_for_target
 from dirax.cli.output import check_output_folder
 from dirax.errors import AudioError, DiraxError
 from dirax.optimize import rundir
@@ -44,17 +44,13 @@ def print_fit(result, out) -> None:
 
 def cmd_synth_fit(args, out) -> int:
     from dirax.audio.matching import fit
-    from dirax.audio.wav import load_target
 
     out_dir = _out_folder(args)
     # checked before the target is read and the step compiled: a folder holding another run,
     # a file, no write access; with --force the old run goes only once this one writes
     with rundir.claim(out_dir, "synth-fit", force=args.force, resume=bool(args.resume)):
         options = read_options(args.options)
-        target = load_target(args.target, args.rate)
-        for note in target.notes:
-            print(f"dirax synth-fit: {note}", file=out)
-        synth = make_synth(args.synth, options, target.rate, target.seconds)
+        synth, target = synth_for_target(args, options, "synth-fit", out)
         result = fit(
             synth,
             target,

@@ -10,22 +10,18 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from dirax.cli.args import SYNTH_HELP, make_synth, read_options
+from dirax.cli.args import SYNTH_HELP, read_options, synth_for_target
 from dirax.optimize import rundir
 
 
 def cmd_synth_compare(args, out) -> int:
     from dirax.audio.compare import compare, markdown_table, parse_methods
-    from dirax.audio.wav import load_target
 
     folder = Path(args.out or f"out/synth-compare/{Path(args.target).stem}")
     with rundir.claim(folder, "synth-compare", force=args.force):
         options = read_options(args.options)
         parse_methods(args.methods)  # an unknown name fails before the target is read
-        target = load_target(args.target, args.rate)
-        for note in target.notes:
-            print(f"dirax synth-compare: {note}", file=out)
-        synth = make_synth(args.synth, options, target.rate, target.seconds)
+        synth, target = synth_for_target(args, options, "synth-compare", out)
         result = compare(
             synth,
             target,
